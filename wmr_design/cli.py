@@ -1,0 +1,68 @@
+"""The ``wmr-design`` command line.
+
+Each sub-command lives beside the code it drives, in a module with a
+``register(subparsers)`` function that adds its parser and sets ``func``;
+the modules import their heavy dependencies only when the command runs.
+Errors derived from ``ValueError``/``RuntimeError`` of this package print one
+line on stderr and exit with status 2 (bad input) or 1 (run-time failure).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from . import __version__
+from .config import Config, ConfigError, load_config, to_toml_string
+
+#: Modules that add sub-commands (each has ``register(subparsers)``).
+COMMAND_MODULES: tuple[str, ...] = (
+)
+
+
+def _config_command(args: argparse.Namespace) -> int:
+    cfg = load_config(args.config) if args.config else Config()
+    if args.dump:
+        sys.stdout.write(to_toml_string(cfg))
+    else:
+        print(f"configuration {'from ' + args.config if args.config else 'defaults'} is valid; "
+              "use --dump to print it as TOML")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every sub-command registered."""
+    parser = argparse.ArgumentParser(
+        prog="wmr-design",
+        description="Design, analyse and deploy the visual-servoing tracking controller "
+                    "of a differential-drive wheeled mobile robot.")
+    parser.add_argument("--version", action="version", version=f"wmr-design {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    p = sub.add_parser("config", help="check a configuration file or print the defaults as TOML")
+    p.add_argument("--config", metavar="FILE", help="TOML file to load (default: built-in)")
+    p.add_argument("--dump", action="store_true", help="print the full configuration as TOML")
+    p.set_defaults(func=_config_command)
+    for name in COMMAND_MODULES:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``wmr-design`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ConfigError, ValueError) as exc:
+        print(f"wmr-design {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except (RuntimeError, OSError) as exc:
+        print(f"wmr-design {args.command}: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"wmr-design {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,793 @@
+"""Configuration: every number of the paper, and every design choice, in one place.
+
+All settings are frozen dataclasses.  Each constant taken from the paper cites its
+table or equation; each assumed constant says where it comes from.  A configuration
+is loaded from and saved to TOML (:func:`load_config`, :func:`save_config`,
+:func:`load_scenario`, :func:`save_scenario`); a file with a bad field raises
+:class:`ConfigError` naming the file, the field and what was expected.
+
+This module imports only the standard library (and ``tomli_w`` when saving), so the
+runtime on the robot PC can use it.
+
+Examples
+--------
+>>> cfg = Config()
+>>> cfg.geometry.wheel_radius
+0.0325
+>>> cfg.hlc.pd_theta.kp
+1.736
+>>> from_toml_string(to_toml_string(cfg)) == cfg
+True
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "ConfigError",
+    "Geometry",
+    "Markings",
+    "MotorParams",
+    "Motors",
+    "Chassis",
+    "PDGains",
+    "PIGains",
+    "FuzzySettings",
+    "LeastSquaresSettings",
+    "HighLevelSettings",
+    "LowLevelSettings",
+    "PSOSettings",
+    "CameraSettings",
+    "EncoderSettings",
+    "VisionSettings",
+    "LinkSettings",
+    "DisturbanceSettings",
+    "Config",
+    "Pose",
+    "Obstacle",
+    "Scenario",
+    "load_config",
+    "save_config",
+    "load_scenario",
+    "save_scenario",
+    "default_scenario",
+    "default_scenario_path",
+    "from_dict",
+    "to_dict",
+    "to_toml_string",
+    "from_toml_string",
+]
+
+
+class ConfigError(ValueError):
+    """A configuration value or file is invalid.
+
+    The message names the file (when there is one), the dotted field path and
+    what was expected, e.g.
+    ``robot.toml: motors.left.resistance: expected a number > 0, got -1.0``.
+    """
+
+
+def _num(default: float, doc: str, *, gt: float | None = None, ge: float | None = None,
+         le: float | None = None, lt: float | None = None) -> Any:
+    """A float field with a docstring and bounds checked on construction."""
+    return field(default=default, metadata={"doc": doc, "gt": gt, "ge": ge, "le": le, "lt": lt})
+
+
+def _int(default: int, doc: str, *, ge: int | None = None) -> Any:
+    return field(default=default, metadata={"doc": doc, "ge": ge})
+
+
+def _validate(obj: Any) -> None:
+    """Check the numeric bounds declared in field metadata (called by ``__post_init__``)."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        meta = f.metadata
+        if not meta or not isinstance(value, (int, float)) or isinstance(value, bool):
+            continue
+        if not math.isfinite(value):
+            raise ConfigError(f"{f.name}: expected a finite number, got {value!r}")
+        for key, ok, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
+                              ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
+            bound = meta.get(key)
+            if bound is not None and not ok(value, bound):
+                raise ConfigError(f"{f.name}: expected a number {word} {bound}, got {value!r}")
+
+
+class _Checked:
+    """Mixin: validate declared bounds after construction."""
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+# --------------------------------------------------------------------------- robot
+
+@dataclass(frozen=True)
+class Geometry(_Checked):
+    """Wheel geometry of the differential-drive robot (paper, section 3, eq 4).
+
+    Attributes
+    ----------
+    wheel_radius : float
+        R = 0.0325 m (paper, text above eq 3).
+    track_width : float
+        2L = 0.12 m, distance between the two wheels (paper, text above eq 3).
+    robot_radius : float
+        Radius of the disc that contains the robot, 0.08 m (DESIGN.md), used to
+        grow obstacles.
+    safety_margin : float
+        Extra clearance added to ``robot_radius`` when growing obstacles [m].
+    """
+
+    wheel_radius: float = _num(0.0325, "R [m], paper section 3", gt=0)
+    track_width: float = _num(0.12, "2L [m], paper section 3", gt=0)
+    robot_radius: float = _num(0.08, "robot footprint radius [m], DESIGN.md", gt=0)
+    safety_margin: float = _num(0.03, "clearance added when growing obstacles [m]", ge=0)
+
+    @property
+    def half_track(self) -> float:
+        """L = track_width / 2 [m] (eq 4)."""
+        return self.track_width / 2.0
+
+
+@dataclass(frozen=True)
+class Markings(_Checked):
+    """The robot's top-plate markers seen by the overhead camera (DESIGN.md defaults).
+
+    Attributes
+    ----------
+    plate_diameter : float
+        Light top plate, a disc centred on the wheel-axle midpoint [m].
+    red_diameter : float
+        Red centroid marker at the plate centre [m] (paper 2.2: position marker).
+    green_diameter : float
+        Green heading marker [m] (paper 2.2: orientation marker).
+    green_offset : float
+        Distance of the green disc's centre ahead of the red one [m].
+    """
+
+    plate_diameter: float = _num(0.16, "top plate diameter [m]", gt=0)
+    red_diameter: float = _num(0.05, "red marker diameter [m]", gt=0)
+    green_diameter: float = _num(0.035, "green marker diameter [m]", gt=0)
+    green_offset: float = _num(0.05, "green marker offset ahead of the red one [m]", gt=0)
+
+
+@dataclass(frozen=True)
+class MotorParams(_Checked):
+    """A small 6 V brushed DC gear motor driving one 65 mm wheel, with its PWM driver.
+
+    The class of motor the paper's robot uses (65 mm wheels, 8-bit MCU, dual
+    H-bridge) is the ubiquitous 1:48 "TT" gear motor.  Datasheet figures
+    (Adafruit product 3777, "DC Gearbox Motor - TT Motor - 200RPM - 3 to 6VDC"):
+    rated 3-6 V, gear ratio 1:48, no-load speed 200 rpm +-10 % at 6 V, no-load
+    current 150 mA, stall torque 0.8 kg cm (0.0785 N m) at 6 V.
+
+    The electrical constants are derived from those figures so that the model
+    reproduces them (a test checks it):
+
+    - K = (V - I0 Ra) / (N w0) with w0 = 200 rpm = 20.94 rad/s at the wheel;
+    - stall: N eta (K V / Ra - tau_f) = 0.0785 N m with tau_f = K I0 the motor-side
+      friction at no load; with eta = 0.65 this gives Ra = 8.7 ohm, K = 4.67e-3.
+    - The no-load friction torque K I0 = 7.0e-4 N m is split into Coulomb
+      (5.0e-4 N m) and viscous (2.0e-4 N m at 1005 rad/s, b = 2.0e-7 N m s/rad).
+
+    Assumed (no datasheet figure): armature inductance 1.0 mH (typical of
+    130-size motors, electrical time constant La/Ra = 0.11 ms), rotor inertia
+    1.0e-7 kg m^2 (130-size rotor), gearbox efficiency 0.65 (plastic spur train).
+
+    The right motor is the left one with a 3 % weaker torque constant and 2 %
+    higher resistance: the paper's Table 5 tunes the two wheels differently.
+
+    Attributes
+    ----------
+    resistance : float
+        Armature resistance Ra [ohm].
+    inductance : float
+        Armature inductance La [H].
+    torque_constant : float
+        Kt = Ke [N m / A] = [V s / rad] (SI units make them equal).
+    rotor_inertia : float
+        Rotor inertia Jm [kg m^2], motor side.
+    viscous_friction : float
+        b [N m s / rad], motor side.
+    coulomb_friction : float
+        tau_c [N m], motor side.
+    gear_ratio : float
+        N, motor revolutions per wheel revolution (1:48).
+    gear_efficiency : float
+        eta in (0, 1], applied to the torque delivered to the wheel.
+    supply_voltage : float
+        H-bridge supply [V] (6 V).
+    pwm_max : int
+        Full-scale PWM command: 255 for the 8-bit timer of the paper's MCU.
+    """
+
+    resistance: float = _num(8.7, "Ra [ohm]", gt=0)
+    inductance: float = _num(1.0e-3, "La [H]", gt=0)
+    torque_constant: float = _num(4.67e-3, "Kt = Ke [N m/A]", gt=0)
+    rotor_inertia: float = _num(1.0e-7, "Jm [kg m^2]", gt=0)
+    viscous_friction: float = _num(2.0e-7, "b [N m s/rad]", ge=0)
+    coulomb_friction: float = _num(5.0e-4, "tau_c [N m]", ge=0)
+    gear_ratio: float = _num(48.0, "N", gt=0)
+    gear_efficiency: float = _num(0.65, "eta", gt=0, le=1)
+    supply_voltage: float = _num(6.0, "V_supply [V]", gt=0)
+    pwm_max: int = _int(255, "full-scale PWM (8-bit)", ge=1)
+
+
+def _right_motor() -> MotorParams:
+    left = MotorParams()
+    return dataclasses.replace(left, torque_constant=round(left.torque_constant * 0.97, 7),
+                               resistance=round(left.resistance * 1.02, 4))
+
+
+@dataclass(frozen=True)
+class Motors:
+    """The left and right wheel motors (they differ by a few per cent, see MotorParams)."""
+
+    left: MotorParams = field(default_factory=MotorParams)
+    right: MotorParams = field(default_factory=_right_motor)
+
+
+@dataclass(frozen=True)
+class Chassis(_Checked):
+    """Rigid chassis driven by the two wheels (paper silent; assumed values).
+
+    Attributes
+    ----------
+    mass : float
+        m [kg]: chassis, two TT motors with wheels, castor, 8-bit MCU board,
+        dual H-bridge, radio and a 4xAA pack; about 0.6 kg.
+    yaw_inertia : float
+        I [kg m^2] about the vertical axis through the axle midpoint; a 0.6 kg
+        body inside a 0.16 m disc, mass towards the centre: 1.5e-3 kg m^2.
+    wheel_inertia : float
+        Inertia of one wheel about its axle [kg m^2] (65 mm, ~25 g: 1.3e-5).
+    payload_mass : float
+        The paper's case B load, 0.25 kg (section 4); used only when a payload
+        is switched on (it enters m and I, not the output).
+    payload_radius_of_gyration : float
+        Radius of gyration of the payload about the axle midpoint [m]; its yaw
+        inertia is payload_mass * radius**2.
+    """
+
+    mass: float = _num(0.6, "m [kg]", gt=0)
+    yaw_inertia: float = _num(1.5e-3, "I [kg m^2]", gt=0)
+    wheel_inertia: float = _num(1.3e-5, "J_wheel [kg m^2]", ge=0)
+    payload_mass: float = _num(0.25, "case B payload [kg], paper section 4", ge=0)
+    payload_radius_of_gyration: float = _num(0.04, "payload radius of gyration [m]", ge=0)
+
+
+# --------------------------------------------------------------------------- controllers
+
+@dataclass(frozen=True)
+class PDGains(_Checked):
+    """Gains of one PD loop (eq 6)."""
+
+    kp: float = _num(1.0, "proportional gain", ge=0)
+    kd: float = _num(0.0, "derivative gain [s]", ge=0)
+
+
+@dataclass(frozen=True)
+class PIGains(_Checked):
+    """Gains of one PI loop (eq 24)."""
+
+    kp: float = _num(1.0, "proportional gain", ge=0)
+    ki: float = _num(0.0, "integral gain [1/s]", ge=0)
+
+
+@dataclass(frozen=True)
+class FuzzySettings(_Checked):
+    """Fuzzy gain tuners (Tables 2-4, eq 11-14; inference spelled out in DESIGN.md).
+
+    The inputs of each tuner are normalised to [-1, 1] by dividing by a scale and
+    saturating.  The tuner's output u in [0, 1] maps linearly to a gain:
+    ``k = k_table * (gain_low + (gain_high - gain_low) * u)``, so u = 0.5 (the M
+    centre) gives the Table 1 value when ``gain_low + gain_high = 2``.
+
+    Attributes
+    ----------
+    position_error_scale : float
+        |e_x|, |e_y| that maps to +-1 [m].
+    position_rate_scale : float
+        |de_x/dt|, |de_y/dt| that maps to +-1 [m/s].
+    angle_error_scale : float
+        |e_theta| that maps to +-1 [rad].
+    angle_rate_scale : float
+        |de_theta/dt| that maps to +-1 [rad/s].
+    gain_low, gain_high : float
+        Gain range, as multiples of the Table 1 value, for u = 0 and u = 1.
+    fusion_error_scale : float
+        |e_x|, |e_y| that maps to +-1 for the fusion tuner of Table 4 [m].
+    """
+
+    position_error_scale: float = _num(0.05, "[m]", gt=0)
+    position_rate_scale: float = _num(0.2, "[m/s]", gt=0)
+    angle_error_scale: float = _num(0.5, "[rad]", gt=0)
+    angle_rate_scale: float = _num(2.0, "[rad/s]", gt=0)
+    gain_low: float = _num(0.5, "gain multiple at u = 0", ge=0)
+    gain_high: float = _num(1.5, "gain multiple at u = 1", ge=0)
+    fusion_error_scale: float = _num(0.05, "[m]", gt=0)
+
+
+@dataclass(frozen=True)
+class LeastSquaresSettings(_Checked):
+    """Recursive least-squares adaptation of the output centres (eq 15-20).
+
+    Attributes
+    ----------
+    forgetting_factor : float
+        lambda in (0, 1]; 1 gives the batch estimate of eq 20.
+    initial_covariance : float
+        P(0) = initial_covariance * identity.
+    reference_time_constant : float
+        Time constant of the reference model of the error decay [s], from
+        which the target output u*(n) is derived (see runtime.least_squares).
+    center_low, center_high : float
+        Bounds of the adapted centres; they also stay ordered S <= M <= B.
+    """
+
+    forgetting_factor: float = _num(0.995, "lambda", gt=0, le=1)
+    initial_covariance: float = _num(100.0, "P(0) scale", gt=0)
+    reference_time_constant: float = _num(0.3, "[s]", gt=0)
+    center_low: float = _num(0.0, "lowest centre", ge=0)
+    center_high: float = _num(1.0, "highest centre", le=1)
+
+
+@dataclass(frozen=True)
+class HighLevelSettings(_Checked):
+    """High-level (tracking) controller on the robot PC (section 3, eq 5-6, 21-23).
+
+    Attributes
+    ----------
+    sample_time : float
+        T_s = 1.0 ms (paper, "High-level controller").
+    pd_x, pd_y, pd_theta : PDGains
+        Table 1 gains of PD_x, PD_y and PD_theta (tuned by trial and error in the paper).
+    fusion_k : float
+        Fixed fusion weight k of eq 22, 0.5 for the paper's Fig 16(a) baseline.
+    reference_mode : str
+        "nearest" (default, DESIGN.md) or "timed".
+    max_angular_velocity : float
+        |omega_c| is saturated to this value [rad/s].
+    fuzzy : FuzzySettings
+    least_squares : LeastSquaresSettings
+    """
+
+    sample_time: float = _num(1.0e-3, "T_s [s], paper section 3", gt=0)
+    pd_x: PDGains = field(default_factory=lambda: PDGains(kp=1.347, kd=7.881e-3))
+    pd_y: PDGains = field(default_factory=lambda: PDGains(kp=1.361, kd=8.134e-3))
+    pd_theta: PDGains = field(default_factory=lambda: PDGains(kp=1.736, kd=10.826e-3))
+    fusion_k: float = _num(0.5, "k of eq 22, Fig 16(a)", ge=0, le=1)
+    reference_mode: str = "nearest"
+    max_angular_velocity: float = _num(3.0, "|omega_c| limit [rad/s]", gt=0)
+    fuzzy: FuzzySettings = field(default_factory=FuzzySettings)
+    least_squares: LeastSquaresSettings = field(default_factory=LeastSquaresSettings)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.reference_mode not in ("nearest", "timed"):
+            raise ConfigError(f"reference_mode: expected 'nearest' or 'timed', "
+                              f"got {self.reference_mode!r}")
+
+
+@dataclass(frozen=True)
+class LowLevelSettings(_Checked):
+    """Low-level controller on the 8-bit MCU (section 3.1, eq 24-26, Table 5).
+
+    Attributes
+    ----------
+    sample_time : float
+        T_s = 1.0 ms (paper, section 3.1).
+    pi_left, pi_right, pi_offset : PIGains
+        Table 5 (tuned by Ziegler-Nichols in the paper).  Wheel PIs map a
+        wheel-speed error in rad/s to PWM counts.
+    use_offset : bool
+        Run PI_offset (eq 25-26); Table 6 compares both.
+    """
+
+    sample_time: float = _num(1.0e-3, "T_s [s], paper section 3.1", gt=0)
+    pi_left: PIGains = field(default_factory=lambda: PIGains(kp=21.283, ki=1.483e4))
+    pi_right: PIGains = field(default_factory=lambda: PIGains(kp=22.655, ki=1.434e4))
+    pi_offset: PIGains = field(default_factory=lambda: PIGains(kp=6.668, ki=4.153e4))
+    use_offset: bool = True
+
+
+@dataclass(frozen=True)
+class PSOSettings(_Checked):
+    """Particle swarm optimiser (eq 7-10).
+
+    Attributes
+    ----------
+    n_particles, n_iterations : int
+        Swarm size and d_max of eq 10.
+    w_max, w_min : float
+        Inertia weight of eq 10 goes from w_max to w_min; the paper says "from 1 to 0".
+    cognitive, social : float
+        b_1 and b_2 of eq 7 (paper silent; 2.0 is Kennedy and Eberhart's value).
+    lower, upper : float
+        Search space per coefficient, [0, 2] (paper, section 3.A).
+    velocity_clamp : float
+        |V| <= velocity_clamp * (upper - lower).
+    seed : int
+        Seed of the random numbers r_1, r_2 and of the initial swarm.
+    online_every : int
+        Online mode: re-tune every M samples (DESIGN.md).
+    online_horizon : float
+        Online mode: short-horizon prediction length [s].
+    """
+
+    n_particles: int = _int(30, "swarm size", ge=1)
+    n_iterations: int = _int(50, "d_max", ge=1)
+    w_max: float = _num(1.0, "eq 10", ge=0)
+    w_min: float = _num(0.0, "eq 10", ge=0)
+    cognitive: float = _num(2.0, "b_1", ge=0)
+    social: float = _num(2.0, "b_2", ge=0)
+    lower: float = _num(0.0, "search space lower bound")
+    upper: float = _num(2.0, "search space upper bound")
+    velocity_clamp: float = _num(0.2, "fraction of the range", gt=0)
+    seed: int = _int(0, "random seed", ge=0)
+    online_every: int = _int(100, "M samples", ge=1)
+    online_horizon: float = _num(0.2, "[s]", gt=0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.upper <= self.lower:
+            raise ConfigError(f"upper: expected a number > lower ({self.lower}), got {self.upper}")
+        if self.w_min > self.w_max:
+            raise ConfigError(f"w_min: expected a number <= w_max ({self.w_max}), got {self.w_min}")
+
+
+# --------------------------------------------------------------------------- sensors
+
+@dataclass(frozen=True)
+class CameraSettings(_Checked):
+    """Overhead camera (paper 2.1: a web-cam 12 ft up covering 3.0 m x 2.4 m).
+
+    Attributes
+    ----------
+    width, height : int
+        Image size [px]; the default mapping spans the arena (DESIGN.md).
+    fps : float
+        Frame rate [1/s].
+    latency : float
+        Capture-to-pose delay [s].
+    centroid_noise_px : float
+        Standard deviation of a marker centroid [px].
+    homography : list
+        Optional 3x3 image->floor homography (row-major, 9 numbers); empty for
+        the default mapping.
+    """
+
+    width: int = _int(640, "[px]", ge=1)
+    height: int = _int(480, "[px]", ge=1)
+    fps: float = _num(30.0, "[1/s]", gt=0)
+    latency: float = _num(0.05, "[s]", ge=0)
+    centroid_noise_px: float = _num(0.3, "[px]", ge=0)
+    homography: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if len(self.homography) not in (0, 9):
+            raise ConfigError(f"homography: expected 9 numbers (3x3 row-major) or none, "
+                              f"got {len(self.homography)}")
+
+
+@dataclass(frozen=True)
+class EncoderSettings(_Checked):
+    """Wheel encoders on the motor shafts (paper 2.1) and the MCU's speed estimate.
+
+    Attributes
+    ----------
+    counts_per_wheel_rev : int
+        Quadrature counts per wheel revolution: 12-pole magnetic disc on the
+        motor shaft, x4 decoding, x48 gearbox: 2304.
+    speed_window : float
+        The MCU estimates N_l, N_r as counts over this moving window [s].
+    """
+
+    counts_per_wheel_rev: int = _int(2304, "counts per wheel revolution", ge=1)
+    speed_window: float = _num(0.02, "[s]", gt=0)
+
+
+@dataclass(frozen=True)
+class VisionSettings(_Checked):
+    """Thresholds of the detection pipeline (paper 2.2), all in HSV (OpenCV ranges).
+
+    Attributes
+    ----------
+    foreground_value_max : int
+        Pixels darker than this (V channel) are obstacle candidates.
+    red_hue_tolerance : int
+        Hue distance from 0/180 counted as red.
+    green_hue_low, green_hue_high : int
+        Hue range counted as green.
+    min_saturation : int
+        Minimum saturation of a marker pixel.
+    red_area_tolerance : float
+        Accepted relative deviation of the red marker's area from its expected
+        area (paper 2.2: the marker is told from other red regions by its area).
+    approx_epsilon_px : float
+        cv2.approxPolyDP tolerance [px].
+    min_obstacle_area_px : int
+        Smaller dark blobs are noise.
+    """
+
+    foreground_value_max: int = _int(90, "V threshold", ge=0)
+    red_hue_tolerance: int = _int(10, "hue", ge=0)
+    green_hue_low: int = _int(40, "hue", ge=0)
+    green_hue_high: int = _int(85, "hue", ge=0)
+    min_saturation: int = _int(100, "S threshold", ge=0)
+    red_area_tolerance: float = _num(0.5, "relative", gt=0)
+    approx_epsilon_px: float = _num(2.0, "[px]", gt=0)
+    min_obstacle_area_px: int = _int(60, "[px^2]", ge=0)
+
+
+@dataclass(frozen=True)
+class LinkSettings(_Checked):
+    """Serial link between the robot PC and the MCU (paper 2.1: wireless serial).
+
+    Attributes
+    ----------
+    port : str
+        pyserial URL or device (``/dev/ttyUSB0``, ``loop://``, ``socket://...``).
+    baudrate : int
+        Line rate [bit/s].
+    watchdog : float
+        The MCU stops the motors when no valid command arrived for this long [s].
+    command_rate : float
+        DRIVE messages per second sent by the PC.
+    telemetry_rate : float
+        TELEMETRY messages per second sent by the MCU.
+    """
+
+    port: str = "/dev/ttyUSB0"
+    baudrate: int = _int(115200, "[bit/s]", ge=1)
+    watchdog: float = _num(0.25, "[s]", gt=0)
+    command_rate: float = _num(100.0, "[1/s]", gt=0)
+    telemetry_rate: float = _num(100.0, "[1/s]", gt=0)
+
+
+@dataclass(frozen=True)
+class DisturbanceSettings(_Checked):
+    """The paper's test cases (section 4).
+
+    Attributes
+    ----------
+    perturbation_bound : float
+        Case C: bounded perturbation added to the angular-velocity command [rad/s].
+    perturbation_hold : float
+        Case C: each random perturbation value is held this long [s].
+    initial_offset : float
+        Fig 16: the robot starts displaced sideways from the path start [m].
+    seed : int
+        Seed of the perturbations and sensor noise.
+    """
+
+    perturbation_bound: float = _num(0.5, "[rad/s]", ge=0)
+    perturbation_hold: float = _num(0.2, "[s]", gt=0)
+    initial_offset: float = _num(0.1, "[m]")
+    seed: int = _int(1, "random seed", ge=0)
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole configuration of robot, controllers, sensors and link."""
+
+    geometry: Geometry = field(default_factory=Geometry)
+    markings: Markings = field(default_factory=Markings)
+    motors: Motors = field(default_factory=Motors)
+    chassis: Chassis = field(default_factory=Chassis)
+    hlc: HighLevelSettings = field(default_factory=HighLevelSettings)
+    llc: LowLevelSettings = field(default_factory=LowLevelSettings)
+    pso: PSOSettings = field(default_factory=PSOSettings)
+    camera: CameraSettings = field(default_factory=CameraSettings)
+    encoder: EncoderSettings = field(default_factory=EncoderSettings)
+    vision: VisionSettings = field(default_factory=VisionSettings)
+    link: LinkSettings = field(default_factory=LinkSettings)
+    disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
+
+
+# --------------------------------------------------------------------------- scenario
+
+@dataclass(frozen=True)
+class Pose(_Checked):
+    """A planar pose: x, y [m] in the world frame, theta [rad] CCW from +x."""
+
+    x: float = 0.0
+    y: float = 0.0
+    theta: float = 0.0
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An obstacle polygon, vertices [(x, y), ...] in metres (at least three)."""
+
+    points: tuple[tuple[float, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        if len(self.points) < 3:
+            raise ConfigError(f"points: expected at least 3 vertices, got {len(self.points)}")
+        for p in self.points:
+            if len(p) != 2:
+                raise ConfigError(f"points: expected [x, y] pairs, got {list(p)!r}")
+
+
+@dataclass(frozen=True)
+class Arena(_Checked):
+    """The rectangle the camera sees, origin at the bottom-left corner [m]."""
+
+    width: float = _num(3.0, "[m], paper 2.1", gt=0)
+    height: float = _num(2.4, "[m], paper 2.1", gt=0)
+
+
+@dataclass(frozen=True)
+class Goal(_Checked):
+    """The destination point [m]."""
+
+    x: float = 0.0
+    y: float = 0.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A navigation scenario: ``[arena]``, ``[[obstacles]]``, ``[start]``, ``[goal]`` (DESIGN.md)."""
+
+    arena: Arena = field(default_factory=Arena)
+    obstacles: tuple[Obstacle, ...] = ()
+    start: Pose = field(default_factory=Pose)
+    goal: Goal = field(default_factory=Goal)
+
+    def __post_init__(self) -> None:
+        for name, (x, y) in (("start", (self.start.x, self.start.y)),
+                             ("goal", (self.goal.x, self.goal.y))):
+            if not (0.0 <= x <= self.arena.width and 0.0 <= y <= self.arena.height):
+                raise ConfigError(f"{name}: ({x}, {y}) lies outside the arena "
+                                  f"[0, {self.arena.width}] x [0, {self.arena.height}]")
+
+
+# --------------------------------------------------------------------------- (de)serialisation
+
+def _convert(tp: Any, value: Any, path: str) -> Any:
+    """Convert a TOML value to the annotated type ``tp``, raising ConfigError on mismatch."""
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{path}: expected a table, got {value!r}")
+        return from_dict(tp, value, path)
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{path}: expected an array, got {value!r}")
+        args = typing.get_args(tp)
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(args[0], v, f"{path}[{i}]") for i, v in enumerate(value))
+        if len(args) != len(value):
+            raise ConfigError(f"{path}: expected {len(args)} values, got {len(value)}")
+        return tuple(_convert(a, v, f"{path}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{path}: expected a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{path}: expected an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: expected a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported field type {tp!r} at {path}")  # a bug, not bad input
+
+
+def from_dict(cls: type, data: dict[str, Any], path: str = "") -> Any:
+    """Build dataclass ``cls`` from a (TOML) dict; missing keys take their defaults.
+
+    Raises
+    ------
+    ConfigError
+        On an unknown key, a value of the wrong type or out of bounds; the
+        message names the dotted field path.
+    """
+    hints = typing.get_type_hints(cls)
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - names)
+    prefix = f"{path}." if path else ""
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown field (expected one of "
+                          f"{', '.join(sorted(names))})")
+    kwargs = {k: _convert(hints[k], v, prefix + k) for k, v in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:
+        msg = str(exc)
+        raise ConfigError(prefix + msg if path and not msg.startswith(prefix) else msg) from None
+
+
+def to_dict(obj: Any) -> dict[str, Any]:
+    """A dataclass as a plain dict of TOML-compatible values (tuples become lists)."""
+    def plain(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, (tuple, list)):
+            return [plain(x) for x in v]
+        return v
+    return plain(obj)
+
+
+def to_toml_string(obj: Any) -> str:
+    """Serialise a Config or Scenario to TOML text."""
+    import tomli_w
+
+    return tomli_w.dumps(to_dict(obj))
+
+
+def from_toml_string(text: str, cls: type = Config, source: str = "<string>") -> Any:
+    """Parse TOML text into ``cls``; errors name ``source``."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+    try:
+        return from_dict(cls, data)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: {exc}") from None
+
+
+def _read(path: str | Path, cls: type) -> Any:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the file: {exc.strerror}") from None
+    return from_toml_string(text, cls, str(path))
+
+
+def _write(obj: Any, path: str | Path) -> None:
+    path = Path(path)
+    text = to_toml_string(obj)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)  # atomic: never a half-written file
+
+
+def load_config(path: str | Path) -> Config:
+    """Load a :class:`Config` from a TOML file (missing fields take defaults)."""
+    return _read(path, Config)
+
+
+def save_config(config: Config, path: str | Path) -> None:
+    """Write ``config`` to ``path`` as TOML (atomically)."""
+    _write(config, path)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load a :class:`Scenario` from a TOML file of DESIGN.md's format."""
+    return _read(path, Scenario)
+
+
+def save_scenario(scenario: Scenario, path: str | Path) -> None:
+    """Write ``scenario`` to ``path`` as TOML (atomically)."""
+    _write(scenario, path)
+
+
+def default_scenario_path() -> Path:
+    """Path of the built-in default scenario shipped with the package."""
+    return Path(str(resources.files("wmr_design") / "data" / "default_scenario.toml"))
+
+
+def default_scenario() -> Scenario:
+    """The built-in default scenario: the paper's 3.0 m x 2.4 m arena with obstacles."""
+    return load_scenario(default_scenario_path())
+
