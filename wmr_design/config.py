@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import tempfile
 import tomllib
 import typing
 from dataclasses import dataclass, field
@@ -174,11 +176,15 @@ class MotorParams(_Checked):
     The electrical constants are derived from those figures so that the model
     reproduces them (a test checks it):
 
-    - K = (V - I0 Ra) / (N w0) with w0 = 200 rpm = 20.94 rad/s at the wheel;
-    - stall: N eta (K V / Ra - tau_f) = 0.0785 N m with tau_f = K I0 the motor-side
-      friction at no load; with eta = 0.65 this gives Ra = 8.7 ohm, K = 4.67e-3.
-    - The no-load friction torque K I0 = 7.0e-4 N m is split into Coulomb
-      (5.0e-4 N m) and viscous (2.0e-4 N m at 1005 rad/s, b = 2.0e-7 N m s/rad).
+    - no load: K = (V - I0 Ra) / (N w0) with w0 = 200 rpm = 20.94 rad/s at the wheel,
+      and the friction at that speed, b N w0 + tau_c, equals K I0;
+    - stall (wheel held, speed -> 0+, so only the Coulomb part tau_c is left):
+      N eta (K V / Ra - tau_c) = 0.0785 N m.
+    - With tau_c = 5.0e-4 N m and eta = 0.65 this gives Ra = 9.16 ohm,
+      K = 4.60e-3 V s/rad and b = (K I0 - tau_c) / (N w0) = 1.9e-7 N m s/rad
+      (the no-load friction K I0 = 6.9e-4 N m is 5.0e-4 Coulomb + 1.9e-4 viscous).
+      The rounded values reproduce 200 rpm and 0.0784 N m
+      (:func:`wmr_design.models.motor.no_load_speed`, ``stall_torque``).
 
     Assumed (no datasheet figure): armature inductance 1.0 mH (typical of
     130-size motors, electrical time constant La/Ra = 0.11 ms), rotor inertia
@@ -209,18 +215,25 @@ class MotorParams(_Checked):
         H-bridge supply [V] (6 V).
     pwm_max : int
         Full-scale PWM command: 255 for the 8-bit timer of the paper's MCU.
+    friction_smoothing_speed : float
+        Motor-side speed w_s [rad/s] of the smooth Coulomb friction
+        tau_c tanh(w_m / w_s) used by the symbolic model (models.motor).  1 rad/s
+        at the motor is 0.02 rad/s at the wheel, 0.1 % of the no-load speed: above
+        3 w_s the friction is within 0.5 % of tau_c; the slope tau_c / w_s keeps the
+        friction mode slower than the electrical pole (assumed, numerical choice).
     """
 
-    resistance: float = _num(8.7, "Ra [ohm]", gt=0)
+    resistance: float = _num(9.16, "Ra [ohm]", gt=0)
     inductance: float = _num(1.0e-3, "La [H]", gt=0)
-    torque_constant: float = _num(4.67e-3, "Kt = Ke [N m/A]", gt=0)
+    torque_constant: float = _num(4.60e-3, "Kt = Ke [N m/A]", gt=0)
     rotor_inertia: float = _num(1.0e-7, "Jm [kg m^2]", gt=0)
-    viscous_friction: float = _num(2.0e-7, "b [N m s/rad]", ge=0)
+    viscous_friction: float = _num(1.9e-7, "b [N m s/rad]", ge=0)
     coulomb_friction: float = _num(5.0e-4, "tau_c [N m]", ge=0)
     gear_ratio: float = _num(48.0, "N", gt=0)
     gear_efficiency: float = _num(0.65, "eta", gt=0, le=1)
     supply_voltage: float = _num(6.0, "V_supply [V]", gt=0)
     pwm_max: int = _int(255, "full-scale PWM (8-bit)", ge=1)
+    friction_smoothing_speed: float = _num(1.0, "w_s of tau_c tanh(w/w_s) [rad/s]", gt=0)
 
 
 def _right_motor() -> MotorParams:
@@ -755,11 +768,26 @@ def _read(path: str | Path, cls: type) -> Any:
 
 
 def _write(obj: Any, path: str | Path) -> None:
+    """Write ``obj`` as TOML to ``path`` atomically.
+
+    The text goes to a uniquely named temporary file in the same directory, is
+    flushed to disk and then renamed over ``path`` (``os.replace`` is atomic on
+    POSIX and Windows), so a reader sees the old file or the new one, never a
+    half-written one; on any failure the temporary file is removed.
+    """
     path = Path(path)
     text = to_toml_string(obj)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)  # atomic: never a half-written file
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, path.stat().st_mode & 0o777 if path.exists() else 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def load_config(path: str | Path) -> Config:
