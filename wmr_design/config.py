@@ -50,6 +50,8 @@ __all__ = [
     "CameraSettings",
     "EncoderSettings",
     "VisionSettings",
+    "PlanningSettings",
+    "TrajectorySettings",
     "LinkSettings",
     "DisturbanceSettings",
     "Config",
@@ -532,6 +534,19 @@ class VisionSettings(_Checked):
         cv2.approxPolyDP tolerance [px].
     min_obstacle_area_px : int
         Smaller dark blobs are noise.
+    min_marker_value : int
+        Minimum V of a marker pixel (a marker is bright; dark noisy pixels have
+        random hues and must not count as red or green).
+    morph_kernel_px : int
+        Side of the square kernel of the morphological opening/closing that
+        cleans the thresholded masks [px] (1 switches the morphology off).
+    green_offset_tolerance : float
+        Accepted relative deviation of the red-to-green distance from
+        ``Markings.green_offset``; the green blob nearest that distance wins.
+    robot_exclusion_scale : float
+        Dark pixels within ``robot_exclusion_scale * plate_diameter / 2`` of the
+        red marker belong to the robot (its chassis rim and wheels) and are removed
+        from the obstacles (paper 2.2: the robot is not an obstacle).
     """
 
     foreground_value_max: int = _int(90, "V threshold", ge=0)
@@ -542,6 +557,75 @@ class VisionSettings(_Checked):
     red_area_tolerance: float = _num(0.5, "relative", gt=0)
     approx_epsilon_px: float = _num(2.0, "[px]", gt=0)
     min_obstacle_area_px: int = _int(60, "[px^2]", ge=0)
+    min_marker_value: int = _int(90, "V threshold of a marker pixel", ge=0)
+    morph_kernel_px: int = _int(3, "[px]", ge=1)
+    green_offset_tolerance: float = _num(0.5, "relative", gt=0)
+    robot_exclusion_scale: float = _num(1.3, "multiple of the plate radius", gt=0)
+
+
+@dataclass(frozen=True)
+class PlanningSettings(_Checked):
+    """Obstacle growing and merging before the visibility graph (paper 2.2).
+
+    Obstacles are grown by ``Geometry.robot_radius + Geometry.safety_margin``
+    (paper 2.2: "grown considering the maximum dimensions of the robot").
+
+    Attributes
+    ----------
+    merge_gap : float
+        Grown obstacles closer than this are merged into one (paper 2.2: "the
+        obstacles close to each other are merged") [m].  Assumed 0.05 m: a
+        corridor narrower than that between grown obstacles leaves no room for
+        the tracking errors the paper reports (Table 8: 0.01-0.08 m).
+    mitre_limit : float
+        Growing uses mitred corners (as many vertices as the obstacle, so the
+        visibility graph stays small); a corner whose mitre would reach further
+        than ``mitre_limit`` times the growing radius is bevelled.  Any limit
+        >= 1 keeps the grown polygon a superset of the exact (round) grown
+        obstacle, so a path clear of it is clear of the robot's disc.
+    """
+
+    merge_gap: float = _num(0.05, "[m]", ge=0)
+    mitre_limit: float = _num(2.0, "multiple of the growing radius", ge=1)
+
+
+@dataclass(frozen=True)
+class TrajectorySettings(_Checked):
+    """Timing law that turns the poly-line into way-points (paper section 3).
+
+    The robot drives each straight segment with a trapezoidal speed profile
+    (0 -> cruise -> 0) and turns in place at the vertices with a trapezoidal
+    turn-rate profile, so it stays exactly on the planned poly-line (see
+    :mod:`wmr_design.planning.trajectory`).  The paper gives no speeds; these
+    defaults are sized for this robot:
+
+    Attributes
+    ----------
+    cruise_speed : float
+        v_max = 0.12 m/s: wheels at 3.7 rad/s, about 18 % of the TT motor's
+        20.9 rad/s no-load speed, so the correction of eq 23 (|omega_c| up to
+        ``HighLevelSettings.max_angular_velocity``) still has wheel-speed room;
+        at 30 fps the robot moves 4 mm (about one pixel) per frame.  The paper's
+        straight-line test (section 4) runs the wheels at 1.8 rad/s, 0.06 m/s.
+    acceleration : float
+        a_max = 0.2 m/s^2 (cruise reached in 0.6 s over 36 mm); the wheel
+        acceleration 6 rad/s^2 is far below what the motors deliver, so the
+        PI loops track it and the wheels do not slip on carpet.
+    turn_rate : float
+        Peak in-place turn rate 1.0 rad/s: the wheels at L*omega/R = 1.85 rad/s,
+        the speed of the paper's own tests.
+    angular_acceleration : float
+        Turn-rate ramp 3.0 rad/s^2 (a quarter turn takes about 1.9 s).
+    max_wheel_speed : float
+        Limit on |omega_l|, |omega_r| of eq 4 [rad/s]; 18 rad/s, 86 % of the
+        no-load speed.  A trajectory that needs more raises an error.
+    """
+
+    cruise_speed: float = _num(0.12, "v_max [m/s]", gt=0)
+    acceleration: float = _num(0.2, "a_max [m/s^2]", gt=0)
+    turn_rate: float = _num(1.0, "omega_max in place [rad/s]", gt=0)
+    angular_acceleration: float = _num(3.0, "[rad/s^2]", gt=0)
+    max_wheel_speed: float = _num(18.0, "|omega_l|, |omega_r| limit [rad/s]", gt=0)
 
 
 @dataclass(frozen=True)
@@ -605,6 +689,8 @@ class Config:
     camera: CameraSettings = field(default_factory=CameraSettings)
     encoder: EncoderSettings = field(default_factory=EncoderSettings)
     vision: VisionSettings = field(default_factory=VisionSettings)
+    planning: PlanningSettings = field(default_factory=PlanningSettings)
+    trajectory: TrajectorySettings = field(default_factory=TrajectorySettings)
     link: LinkSettings = field(default_factory=LinkSettings)
     disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
 
