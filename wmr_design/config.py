@@ -348,6 +348,10 @@ class LeastSquaresSettings(_Checked):
         which the target output u*(n) is derived (see runtime.least_squares).
     center_low, center_high : float
         Bounds of the adapted centres; they also stay ordered S <= M <= B.
+    adaptation_gain : float
+        alpha, the step of the target output u*(n) = u(n) +- alpha * s(n) of the
+        reference-model (MIT-rule) target derived in runtime.least_squares (assumed:
+        0.2, a fifth of the output range per unit mismatch).
     """
 
     forgetting_factor: float = _num(0.995, "lambda", gt=0, le=1)
@@ -355,6 +359,7 @@ class LeastSquaresSettings(_Checked):
     reference_time_constant: float = _num(0.3, "[s]", gt=0)
     center_low: float = _num(0.0, "lowest centre", ge=0)
     center_high: float = _num(1.0, "highest centre", le=1)
+    adaptation_gain: float = _num(0.2, "alpha of the LS target", ge=0)
 
 
 @dataclass(frozen=True)
@@ -373,6 +378,15 @@ class HighLevelSettings(_Checked):
         "nearest" (default, DESIGN.md) or "timed".
     max_angular_velocity : float
         |omega_c| is saturated to this value [rad/s].
+    adaptive_fusion : bool
+        True: k of eq 22 from the Table 4 tuner; False: the fixed ``fusion_k``.
+    reference_window : int
+        "nearest" mode searches this many way-points at and ahead of the last one
+        used (a step costs O(window), not O(N)).
+    reference_min_speed : float
+        "nearest" mode: v_D is at least this until the last way-point [m/s], so a
+        profile that starts at rest cannot stall the reference (assumed 0.02 m/s,
+        a creep speed).
     fuzzy : FuzzySettings
     least_squares : LeastSquaresSettings
     """
@@ -384,6 +398,9 @@ class HighLevelSettings(_Checked):
     fusion_k: float = _num(0.5, "k of eq 22, Fig 16(a)", ge=0, le=1)
     reference_mode: str = "nearest"
     max_angular_velocity: float = _num(3.0, "|omega_c| limit [rad/s]", gt=0)
+    adaptive_fusion: bool = True
+    reference_window: int = _int(50, "way-points searched ahead", ge=1)
+    reference_min_speed: float = _num(0.02, "creep speed of nearest mode [m/s]", ge=0)
     fuzzy: FuzzySettings = field(default_factory=FuzzySettings)
     least_squares: LeastSquaresSettings = field(default_factory=LeastSquaresSettings)
 
@@ -407,6 +424,9 @@ class LowLevelSettings(_Checked):
         wheel-speed error in rad/s to PWM counts.
     use_offset : bool
         Run PI_offset (eq 25-26); Table 6 compares both.
+    offset_limit : float
+        |Delta omega_wh| of eq 26 is saturated to this wheel speed [rad/s]
+        (assumed: about half the TT motor's 20.9 rad/s no-load speed).
     """
 
     sample_time: float = _num(1.0e-3, "T_s [s], paper section 3.1", gt=0)
@@ -414,6 +434,7 @@ class LowLevelSettings(_Checked):
     pi_right: PIGains = field(default_factory=lambda: PIGains(kp=22.655, ki=1.434e4))
     pi_offset: PIGains = field(default_factory=lambda: PIGains(kp=6.668, ki=4.153e4))
     use_offset: bool = True
+    offset_limit: float = _num(10.0, "|Delta omega_wh| limit [rad/s]", gt=0)
 
 
 @dataclass(frozen=True)
@@ -438,6 +459,10 @@ class PSOSettings(_Checked):
         Online mode: re-tune every M samples (DESIGN.md).
     online_horizon : float
         Online mode: short-horizon prediction length [s].
+    online_particles, online_iterations : int
+        Online mode: the small swarm of each re-tune (assumed 10 x 10).
+    online_steps : int
+        Online mode: integration steps of the prediction over the horizon.
     """
 
     n_particles: int = _int(30, "swarm size", ge=1)
@@ -452,6 +477,9 @@ class PSOSettings(_Checked):
     seed: int = _int(0, "random seed", ge=0)
     online_every: int = _int(100, "M samples", ge=1)
     online_horizon: float = _num(0.2, "[s]", gt=0)
+    online_particles: int = _int(10, "online swarm size", ge=1)
+    online_iterations: int = _int(10, "online iterations", ge=1)
+    online_steps: int = _int(20, "prediction steps", ge=1)
 
     def __post_init__(self) -> None:
         super().__post_init__()
