@@ -1,0 +1,508 @@
+"""Wire protocol between the robot PC and the MCU: bytes <-> messages, no I/O.
+
+The format is specified for the firmware author in ``hardware/PROTOCOL.md``; this
+module is its reference implementation.  A frame, before framing, is::
+
+    version:u8  type:u8  seq:u8  length:u8  payload[length]  crc:u16 (little-endian)
+
+``crc`` is CRC-16/CCITT-FALSE (polynomial 0x1021, initial value 0xFFFF, no
+reflection, no final XOR; :func:`binascii.crc_hqx`) over the header and payload,
+continued over one ``CRC_EXTRA`` byte of the message type (as in MAVLink v2): it
+is a hash of the message's field layout, so a sender and a receiver that disagree
+on a message's definition reject each other's frames instead of misreading them.
+The frame is COBS-encoded and terminated by one 0x00 byte; 0x00 never occurs inside
+an encoded frame, so a receiver resynchronises at the next zero after garbage.
+
+All fields are little-endian fixed-point integers; each message class lists its
+fields as ``(name, struct code, steps)`` where the physical value is
+``raw / steps`` (``steps`` per unit; ``None``: a plain integer).  Messages hold physical values
+(SI units); :func:`encode` rounds them to the nearest step of the field and raises
+:class:`ProtocolError` when a value does not fit.
+
+Examples
+--------
+>>> wire = encode(Drive(v=0.2, omega=-0.5), seq=7)
+>>> wire[-1]
+0
+>>> decoder = Decoder()
+>>> decoder.feed(b"garbage\\x00" + wire)
+[(7, Drive(v=0.2, omega=-0.5))]
+>>> decoder.stats.bad_frames, decoder.stats.frames
+(1, 1)
+"""
+
+from __future__ import annotations
+
+import binascii
+import dataclasses
+import enum
+import struct
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+from cobs import cobs
+
+__all__ = [
+    "PROTOCOL_VERSION",
+    "HEADER_SIZE",
+    "MAX_PAYLOAD",
+    "ProtocolError",
+    "Message",
+    "Drive",
+    "Stop",
+    "SetGains",
+    "Ping",
+    "Telemetry",
+    "Pong",
+    "Ack",
+    "Fault",
+    "StopReason",
+    "Status",
+    "FaultCode",
+    "MESSAGE_TYPES",
+    "crc16",
+    "encode",
+    "decode_frame",
+    "Decoder",
+    "DecoderStats",
+    "SequenceTracker",
+    "wire_size",
+    "line_share",
+]
+
+#: Protocol version carried in every frame; a frame of another version is rejected.
+PROTOCOL_VERSION = 1
+#: Bytes of header before the payload: version, type, seq, length.
+HEADER_SIZE = 4
+#: Largest payload the MCU's fixed receive buffer accepts [bytes].
+MAX_PAYLOAD = 32
+_CRC_SIZE = 2
+#: Largest COBS-encoded frame (without its 0x00 delimiter): one overhead byte
+#: per 254 data bytes, i.e. one for every frame this protocol allows.
+_MAX_ENCODED = HEADER_SIZE + MAX_PAYLOAD + _CRC_SIZE + 1
+
+
+class ProtocolError(ValueError):
+    """A message cannot be encoded (a value out of its field's range, a bad seq)."""
+
+
+def crc16(data: bytes, value: int = 0xFFFF) -> int:
+    """CRC-16/CCITT-FALSE of ``data`` (poly 0x1021, init 0xFFFF), continued from ``value``.
+
+    >>> hex(crc16(b"123456789"))  # the catalogue check value of CRC-16/CCITT-FALSE
+    '0x29b1'
+    """
+    return binascii.crc_hqx(data, value)
+
+
+# --------------------------------------------------------------------------- flags
+
+class StopReason(enum.IntEnum):
+    """Why the PC sent STOP (payload of :class:`Stop`)."""
+
+    OPERATOR = 0       #: Ctrl-C or an explicit stop
+    GOAL_REACHED = 1
+    LOST_MARKER = 2    #: the camera lost the robot for too long
+    HOST_ERROR = 3     #: any other failure on the PC
+    TIMEOUT = 4        #: the run took longer than allowed
+
+
+class Status(enum.IntFlag):
+    """Status bits of :class:`Telemetry`."""
+
+    DRIVING = 0x01          #: a DRIVE setpoint is active (motors under PI control)
+    WATCHDOG = 0x02         #: no valid command for the watchdog time: motors stopped
+    STOPPED = 0x04          #: stopped by a STOP message
+    SATURATED = 0x08        #: a PWM output is at its limit
+    OFFSET_ENABLED = 0x10   #: PI_offset (eq 25-26) runs
+    RX_ERRORS = 0x20        #: at least one bad frame since the last telemetry
+
+
+class FaultCode(enum.IntEnum):
+    """Codes of :class:`Fault` messages from the MCU."""
+
+    WATCHDOG = 1       #: watchdog tripped; ``detail`` = ms since the last valid command
+    BAD_FRAMES = 2     #: bad frames received; ``detail`` = count since the last report
+    BAD_GAINS = 3      #: SET_GAINS rejected; ``detail`` = index of the bad field
+    STALL = 4          #: PWM saturated with a wheel at rest; ``detail`` = wheel (0 l, 1 r)
+
+
+# --------------------------------------------------------------------------- messages
+
+_RANGES = {"b": (-2**7, 2**7 - 1), "B": (0, 2**8 - 1), "h": (-2**15, 2**15 - 1),
+           "H": (0, 2**16 - 1), "i": (-2**31, 2**31 - 1), "I": (0, 2**32 - 1)}
+
+
+@dataclass(frozen=True, slots=True)
+class Message:
+    """Base of all messages; subclasses set ``TYPE`` and ``FIELDS``.
+
+    ``FIELDS`` is a tuple of ``(name, struct code, steps)``; the wire value of a
+    field is ``round(value * steps)`` (``steps`` None: the value is an integer).
+    """
+
+    TYPE: ClassVar[int] = 0
+    FIELDS: ClassVar[tuple[tuple[str, str, int | None], ...]] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """The message as a dict with its type name."""
+        return {"type": type(self).__name__, **{f.name: getattr(self, f.name)
+                                                for f in dataclasses.fields(self)}}
+
+
+@dataclass(frozen=True, slots=True)
+class Drive(Message):
+    """PC -> MCU: the velocity setpoint (v_D, omega_c), latest-wins, never retransmitted.
+
+    The MCU's LLC needs omega_c itself, because PI_offset acts on
+    e = omega_c + (N_l - N_r) (eq 25); it converts (v_D, omega_c) to wheel targets
+    by eq 4.  Sending wheel targets instead would hide omega_c from PI_offset.
+
+    Attributes
+    ----------
+    v : float
+        v_D [m/s], 1e-4 m/s steps, |v| <= 3.2767 m/s.
+    omega : float
+        omega_c of eq 23 [rad/s], 1e-3 rad/s steps, |omega| <= 32.767 rad/s.
+    """
+
+    TYPE: ClassVar[int] = 0x10
+    FIELDS: ClassVar = (("v", "h", 10000), ("omega", "h", 1000))
+    v: float = 0.0
+    omega: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Stop(Message):
+    """PC -> MCU: stop the motors now and drop the setpoint (until the next DRIVE)."""
+
+    TYPE: ClassVar[int] = 0x11
+    FIELDS: ClassVar = (("reason", "B", None),)
+    reason: int = StopReason.OPERATOR
+
+
+@dataclass(frozen=True, slots=True)
+class SetGains(Message):
+    """PC -> MCU: the LLC's PI gains (Table 5, eq 24-26); acknowledged by :class:`Ack`.
+
+    Gains in 1e-4 steps (unsigned 32 bit, up to 429496.7295).  Wheel PIs map a
+    wheel-speed error in rad/s to PWM counts; PI_offset maps rad/s to rad/s.
+    ``offset_limit`` is the saturation of Delta omega_wh (eq 26) [rad/s], 1e-3
+    steps; ``use_offset`` is 1 to run PI_offset, 0 not to.
+    """
+
+    TYPE: ClassVar[int] = 0x12
+    FIELDS: ClassVar = (("kp_left", "I", 10000), ("ki_left", "I", 10000),
+                        ("kp_right", "I", 10000), ("ki_right", "I", 10000),
+                        ("kp_offset", "I", 10000), ("ki_offset", "I", 10000),
+                        ("offset_limit", "H", 1000), ("use_offset", "B", None))
+    kp_left: float = 0.0
+    ki_left: float = 0.0
+    kp_right: float = 0.0
+    ki_right: float = 0.0
+    kp_offset: float = 0.0
+    ki_offset: float = 0.0
+    offset_limit: float = 10.0
+    use_offset: int = 1
+
+
+@dataclass(frozen=True, slots=True)
+class Ping(Message):
+    """PC -> MCU: echo request; ``token`` comes back in :class:`Pong`."""
+
+    TYPE: ClassVar[int] = 0x13
+    FIELDS: ClassVar = (("token", "I", None),)
+    token: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Telemetry(Message):
+    """MCU -> PC, at the telemetry rate.
+
+    Attributes
+    ----------
+    mcu_time : int
+        MCU clock [us], wraps after 2**32 us (71.6 min).
+    n_l, n_r : float
+        Measured wheel speeds N_l, N_r [rad/s], 1e-3 rad/s steps.
+    pwm_l, pwm_r : int
+        PWM commands [counts], signed.
+    count_l, count_r : int
+        Cumulative encoder counts (signed 32 bit): odometry that survives lost frames.
+    status : int
+        :class:`Status` bits.
+    last_seq : int
+        Sequence number of the last valid frame the MCU received.
+    """
+
+    TYPE: ClassVar[int] = 0x20
+    FIELDS: ClassVar = (("mcu_time", "I", None), ("n_l", "h", 1000), ("n_r", "h", 1000),
+                        ("pwm_l", "h", None), ("pwm_r", "h", None),
+                        ("count_l", "i", None), ("count_r", "i", None),
+                        ("status", "B", None), ("last_seq", "B", None))
+    mcu_time: int = 0
+    n_l: float = 0.0
+    n_r: float = 0.0
+    pwm_l: int = 0
+    pwm_r: int = 0
+    count_l: int = 0
+    count_r: int = 0
+    status: int = 0
+    last_seq: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Pong(Message):
+    """MCU -> PC: answer to :class:`Ping` with the MCU clock [us]."""
+
+    TYPE: ClassVar[int] = 0x21
+    FIELDS: ClassVar = (("token", "I", None), ("mcu_time", "I", None))
+    token: int = 0
+    mcu_time: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Ack(Message):
+    """MCU -> PC: a configuration message was applied (result 0) or rejected (non-zero)."""
+
+    TYPE: ClassVar[int] = 0x22
+    FIELDS: ClassVar = (("acked_type", "B", None), ("acked_seq", "B", None),
+                        ("result", "B", None))
+    acked_type: int = 0
+    acked_seq: int = 0
+    result: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Fault(Message):
+    """MCU -> PC: something went wrong on the robot (:class:`FaultCode`)."""
+
+    TYPE: ClassVar[int] = 0x23
+    FIELDS: ClassVar = (("code", "B", None), ("detail", "H", None), ("mcu_time", "I", None))
+    code: int = 0
+    detail: int = 0
+    mcu_time: int = 0
+
+
+class _Spec:
+    """Compiled layout of one message type."""
+
+    __slots__ = ("cls", "struct", "names", "steps", "ranges", "crc_extra", "size", "header")
+
+    def __init__(self, cls: type[Message]) -> None:
+        self.cls = cls
+        self.struct = struct.Struct("<" + "".join(code for _, code, _ in cls.FIELDS))
+        self.names = tuple(name for name, _, _ in cls.FIELDS)
+        self.steps = tuple(per_unit for _, _, per_unit in cls.FIELDS)
+        self.ranges = tuple(_RANGES[code] for _, code, _ in cls.FIELDS)
+        definition = cls.__name__.upper() + " " + " ".join(
+            f"{name}:{code}:{per_unit!r}" for name, code, per_unit in cls.FIELDS)
+        self.crc_extra = bytes([crc16(definition.encode("ascii")) & 0xFF])
+        self.size = self.struct.size
+        if self.size > MAX_PAYLOAD:
+            raise TypeError(f"{cls.__name__}: payload {self.size} > {MAX_PAYLOAD}")  # a bug
+        self.header = bytes([PROTOCOL_VERSION, cls.TYPE])
+
+
+#: Message classes by type byte.
+MESSAGE_TYPES: dict[int, type[Message]] = {
+    cls.TYPE: cls for cls in (Drive, Stop, SetGains, Ping, Telemetry, Pong, Ack, Fault)}
+_SPECS: dict[int, _Spec] = {t: _Spec(cls) for t, cls in MESSAGE_TYPES.items()}
+_SPEC_OF: dict[type, _Spec] = {spec.cls: spec for spec in _SPECS.values()}
+
+
+def _raw_values(message: Message, spec: _Spec) -> list[int]:
+    raw = []
+    for name, per_unit, (lo, hi) in zip(spec.names, spec.steps, spec.ranges):
+        value = getattr(message, name)
+        r = round(value * per_unit) if per_unit is not None else int(value)
+        if not lo <= r <= hi:
+            lo_v, hi_v = (lo, hi) if per_unit is None else (lo / per_unit, hi / per_unit)
+            raise ProtocolError(f"{type(message).__name__}.{name} = {value!r} does not fit its "
+                                f"field [{lo_v}, {hi_v}]; saturate it before sending")
+        raw.append(r)
+    return raw
+
+
+def encode(message: Message, seq: int) -> bytes:
+    """The wire bytes of ``message`` with sequence number ``seq``: COBS(frame) + b'\\x00'.
+
+    Raises
+    ------
+    ProtocolError
+        If ``seq`` is not in 0..255 or a field value does not fit its range.
+    """
+    spec = _SPEC_OF.get(type(message))
+    if spec is None:
+        raise ProtocolError(f"{type(message).__name__} is not a message of this protocol "
+                            f"(expected one of {', '.join(c.__name__ for c in _SPEC_OF)})")
+    if not 0 <= seq <= 255:
+        raise ProtocolError(f"seq = {seq!r}: expected an integer in 0..255 (wrap it modulo 256)")
+    body = spec.header + bytes((seq, spec.size)) + spec.struct.pack(*_raw_values(message, spec))
+    crc = crc16(spec.crc_extra, crc16(body))
+    return cobs.encode(body + crc.to_bytes(2, "little")) + b"\x00"
+
+
+@dataclass
+class DecoderStats:
+    """Counters of a :class:`Decoder`.
+
+    ``bad_frames`` is the sum of the ``bad_*`` counters: every non-empty run of
+    bytes between two 0x00 delimiters that did not yield a message.
+    """
+
+    frames: int = 0
+    bytes: int = 0
+    bad_cobs: int = 0
+    bad_length: int = 0
+    bad_version: int = 0
+    bad_type: int = 0
+    bad_crc: int = 0
+    oversize: int = 0
+
+    @property
+    def bad_frames(self) -> int:
+        """Total rejected frames."""
+        return (self.bad_cobs + self.bad_length + self.bad_version + self.bad_type
+                + self.bad_crc + self.oversize)
+
+    def to_dict(self) -> dict[str, int]:
+        """Counters as a dict, with ``bad_frames``."""
+        return {**dataclasses.asdict(self), "bad_frames": self.bad_frames}
+
+
+def decode_frame(encoded: bytes, stats: DecoderStats | None = None) -> tuple[int, Message] | None:
+    """Decode one COBS-encoded frame (without its delimiter) to ``(seq, message)``.
+
+    Returns None for a frame that fails any check (COBS, length, version, type,
+    payload size, CRC); the reason is counted in ``stats`` if given.
+    """
+    stats = stats if stats is not None else DecoderStats()
+    if len(encoded) > _MAX_ENCODED:
+        stats.oversize += 1
+        return None
+    try:
+        frame = cobs.decode(encoded)
+    except cobs.DecodeError:
+        stats.bad_cobs += 1
+        return None
+    n = len(frame) - HEADER_SIZE - _CRC_SIZE
+    if n < 0 or frame[3] != n:
+        stats.bad_length += 1
+        return None
+    if frame[0] != PROTOCOL_VERSION:
+        stats.bad_version += 1
+        return None
+    spec = _SPECS.get(frame[1])
+    if spec is None or spec.size != n:
+        stats.bad_type += 1
+        return None
+    end = HEADER_SIZE + n
+    if crc16(spec.crc_extra, crc16(frame[:end])) != int.from_bytes(frame[end:], "little"):
+        stats.bad_crc += 1
+        return None
+    raw = spec.struct.unpack_from(frame, HEADER_SIZE)
+    values = [r if s is None else r / s for r, s in zip(raw, spec.steps)]
+    stats.frames += 1
+    return frame[2], spec.cls(*values)
+
+
+class Decoder:
+    """Streaming decoder: feed it bytes in any chunks, get ``(seq, message)`` pairs.
+
+    Bytes accumulate until a 0x00 delimiter; each non-empty run is decoded by
+    :func:`decode_frame`.  A run that grows beyond the largest valid frame is
+    discarded at once (and counted as ``oversize``), so garbage without zeros
+    costs bounded memory; decoding resumes after the next zero.
+
+    Attributes
+    ----------
+    stats : DecoderStats
+    """
+
+    def __init__(self) -> None:
+        self.stats = DecoderStats()
+        self._buffer = bytearray()
+        self._discarding = False
+
+    def feed(self, data: bytes) -> list[tuple[int, Message]]:
+        """Add received bytes; return the messages completed by them, in order."""
+        stats = self.stats
+        stats.bytes += len(data)
+        out: list[tuple[int, Message]] = []
+        chunks = data.split(b"\x00")
+        last = chunks.pop()  # bytes after the last delimiter (or all of data)
+        for chunk in chunks:
+            if self._buffer or self._discarding:
+                self._buffer += chunk
+                chunk = bytes(self._buffer)
+                self._buffer.clear()
+                if self._discarding:
+                    self._discarding = False
+                    continue
+            if chunk:
+                result = decode_frame(chunk, stats)
+                if result is not None:
+                    out.append(result)
+        if not self._discarding:
+            self._buffer += last
+            if len(self._buffer) > _MAX_ENCODED:
+                stats.oversize += 1
+                self._buffer.clear()
+                self._discarding = True
+        return out
+
+    def reset(self) -> None:
+        """Forget a partial frame (e.g. after reopening the port)."""
+        self._buffer.clear()
+        self._discarding = False
+
+
+class SequenceTracker:
+    """Counts frames missing from a peer's sequence numbers (8 bit, wrapping).
+
+    A gap of g > 0 between consecutive received numbers counts g missing frames;
+    a repeated number counts a duplicate.  An outage longer than 256 frames is
+    undercounted modulo 256 (use the telemetry's ``mcu_time`` to see it).
+    """
+
+    def __init__(self) -> None:
+        self.last: int | None = None
+        self.missing = 0
+        self.duplicates = 0
+
+    def update(self, seq: int) -> int:
+        """Record ``seq``; return how many frames were missing before it."""
+        gap = 0
+        if self.last is not None:
+            step = (seq - self.last) % 256
+            if step == 0:
+                self.duplicates += 1
+            else:
+                gap = step - 1
+                self.missing += gap
+        self.last = seq
+        return gap
+
+
+def wire_size(cls: type[Message]) -> int:
+    """Bytes on the wire of one ``cls`` frame: header, payload, CRC, COBS byte, delimiter.
+
+    >>> wire_size(Drive), wire_size(Telemetry)
+    (12, 30)
+    """
+    spec = _SPEC_OF.get(cls)
+    if spec is None:
+        raise ProtocolError(f"{cls!r} is not a message class of this protocol")
+    return HEADER_SIZE + spec.size + _CRC_SIZE + 1 + 1
+
+
+def line_share(cls: type[Message], rate: float, baudrate: int, bits_per_byte: int = 10) -> float:
+    """Share of one direction of a UART line used by ``rate`` frames/s of ``cls``.
+
+    ``bits_per_byte`` is 10 for 8N1 (start + 8 data + stop).
+
+    >>> round(line_share(Telemetry, 100.0, 115200), 3)
+    0.26
+    """
+    return wire_size(cls) * bits_per_byte * rate / baudrate
