@@ -54,6 +54,7 @@ __all__ = [
     "TrajectorySettings",
     "LinkSettings",
     "DisturbanceSettings",
+    "SimulationSettings",
     "Config",
     "Pose",
     "Obstacle",
@@ -704,6 +705,47 @@ class DisturbanceSettings(_Checked):
 
 
 @dataclass(frozen=True)
+class SimulationSettings(_Checked):
+    """Closed-loop simulation (``wmr_design.sim``) and the set-up of the paper's tests.
+
+    The paper gives the wheel speed of Table 6 and the step of Table 7; the run
+    lengths and tolerances are ours (assumed, each chosen as stated).
+
+    Attributes
+    ----------
+    settle_time : float
+        A path run lasts the trajectory's duration plus this [s], so a robot that
+        lags the timing law still arrives.
+    goal_tolerance : float
+        ``reached_goal``: the robot ends within this of the goal [m] (a quarter
+        of the 0.16 m top plate).
+    path_tolerance : float
+        Time to return to the path counts the time farther than this from the
+        poly-line [m]; 0.02 m is about four camera pixels of the default mapping.
+    straight_wheel_speed : float
+        Table 6: both wheels commanded at 1.8 rad/s (paper section 4).
+    straight_duration : float
+        Table 6: length of the straight run [s].
+    step_angle : float
+        Table 7: the 1.0 rad step on the orientation loop (paper section 4).
+    step_duration : float
+        Table 7: length of the step response [s].
+    steady_state_window : float
+        Table 7: the steady-state error band is max |e| over the last this many
+        seconds (DESIGN.md: the last second).
+    """
+
+    settle_time: float = _num(3.0, "[s]", ge=0)
+    goal_tolerance: float = _num(0.04, "[m]", gt=0)
+    path_tolerance: float = _num(0.02, "[m]", gt=0)
+    straight_wheel_speed: float = _num(1.8, "Table 6 [rad/s], paper section 4")
+    straight_duration: float = _num(10.0, "[s]", gt=0)
+    step_angle: float = _num(1.0, "Table 7 [rad], paper section 4")
+    step_duration: float = _num(4.0, "[s]", gt=0)
+    steady_state_window: float = _num(1.0, "[s], DESIGN.md", gt=0)
+
+
+@dataclass(frozen=True)
 class Config:
     """The whole configuration of robot, controllers, sensors and link."""
 
@@ -721,6 +763,7 @@ class Config:
     trajectory: TrajectorySettings = field(default_factory=TrajectorySettings)
     link: LinkSettings = field(default_factory=LinkSettings)
     disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
+    sim: SimulationSettings = field(default_factory=SimulationSettings)
 
 
 # --------------------------------------------------------------------------- scenario
