@@ -1,0 +1,157 @@
+"""Compiled fast path for CasADi Functions (the robot's discrete step).
+
+Calling an SX Function from Python costs tens of microseconds, most of it in
+argument conversion and the CasADi virtual machine.  The simulator calls the
+robot's ``step`` 20 000 times per simulated 20 s, so two faster paths exist:
+
+- :func:`compile_function`: C code from CasADi's code generator, compiled with
+  the system C compiler (``$CC``, else ``cc``/``gcc``) into a shared library
+  loaded by :func:`casadi.external`.  Same signature and ``.map`` as the
+  original, the machine code replaces the virtual machine;
+- :class:`FastStepper`: the same shared library called directly through
+  :mod:`ctypes` with preallocated buffers, skipping CasADi's Python layer.
+
+Libraries are cached under the user cache directory (``$WMR_DESIGN_CACHE``,
+else ``$XDG_CACHE_HOME/wmr-design``, else ``~/.cache/wmr-design``), keyed by a
+hash of the generated C code, so a changed model is recompiled and an
+unchanged one is loaded at once.  Without a working compiler both fall back to
+the plain Function and say so with a :class:`RuntimeWarning`.
+
+The benchmark ``benchmarks`` test ``tests/robot_model_test.py::test_benchmark_*``
+measures the three paths.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["cache_dir", "shared_library", "compile_function", "FastStepper"]
+
+
+def cache_dir() -> Path:
+    """Directory of the compiled libraries (created on demand)."""
+    env = os.environ.get("WMR_DESIGN_CACHE")
+    if env:
+        return Path(env)
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "wmr-design"
+
+
+def _compiler() -> str | None:
+    for name in (os.environ.get("CC"), "cc", "gcc"):
+        if name and shutil.which(name):
+            return name
+    return None
+
+
+def shared_library(fn: ca.Function) -> Path | None:
+    """Compile ``fn`` to a cached shared library; ``None`` if no compiler works.
+
+    The C code is generated in a temporary directory; the library is built
+    under a temporary name in the cache and renamed into place (atomic), so
+    concurrent processes never load a half-written file.
+    """
+    cc = _compiler()
+    if cc is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
+        gen.add(fn)
+        gen.generate(tmp + os.sep)
+        source = Path(tmp) / f"{fn.name()}.c"
+        digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
+        target_dir = cache_dir()
+        target = target_dir / f"{fn.name()}_{digest}.so"
+        if target.exists():
+            return target
+        target_dir.mkdir(parents=True, exist_ok=True)
+        fd, partial = tempfile.mkstemp(dir=target_dir, suffix=".so.tmp")
+        os.close(fd)
+        try:
+            proc = subprocess.run([cc, "-O2", "-fPIC", "-shared", str(source), "-o", partial],
+                                  capture_output=True, text=True, timeout=120, check=False)
+            if proc.returncode != 0:
+                warnings.warn(f"compiling {fn.name()} with {cc} failed: {proc.stderr.strip()[:500]}",
+                              RuntimeWarning, stacklevel=3)
+                return None
+            os.replace(partial, target)
+        finally:
+            Path(partial).unlink(missing_ok=True)
+    return target
+
+
+def compile_function(fn: ca.Function) -> ca.Function:
+    """``fn`` as compiled code (:func:`casadi.external`), or ``fn`` itself without a compiler."""
+    lib = shared_library(fn)
+    if lib is None:
+        warnings.warn(f"no working C compiler: using the uncompiled CasADi Function "
+                      f"{fn.name()!r} (slower); install gcc or set $CC", RuntimeWarning,
+                      stacklevel=2)
+        return fn
+    return ca.external(fn.name(), str(lib))
+
+
+class FastStepper:
+    """Call a dense CasADi Function ``fn(a_0, ..., a_k) -> r_0`` through ctypes.
+
+    ``stepper(x, u, p)`` returns a new numpy array equal to
+    ``np.asarray(fn(x, u, p)).ravel()``.  Inputs and the first output must be
+    dense column vectors (true of the robot's ``step``).
+
+    Attributes
+    ----------
+    compiled : bool
+        False when no compiler was available and calls go to ``fn`` itself.
+    """
+
+    def __init__(self, fn: ca.Function) -> None:
+        self._fn = fn
+        for k in range(fn.n_in()):
+            if not fn.sparsity_in(k).is_dense() or fn.size2_in(k) != 1:
+                raise ValueError(f"FastStepper: input {fn.name_in(k)} of {fn.name()} must be a "
+                                 "dense column vector")
+        lib_path = shared_library(fn)
+        self.compiled = lib_path is not None
+        if not self.compiled:
+            warnings.warn(f"no working C compiler: FastStepper calls the CasADi Function "
+                          f"{fn.name()!r} (slower)", RuntimeWarning, stacklevel=2)
+            return
+        lib = ctypes.CDLL(str(lib_path))
+        work = getattr(lib, f"{fn.name()}_work")
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        work(*[ctypes.byref(s) for s in sizes])
+        n_arg, n_res, n_iw, n_w = (max(int(s.value), 1) for s in sizes)
+        self._inputs = [np.zeros(fn.size1_in(k)) for k in range(fn.n_in())]
+        self._output = np.zeros(fn.size1_out(0))
+        self._iw = np.zeros(n_iw, dtype=np.int64)
+        self._w = np.zeros(n_w)
+        arg = (ctypes.c_void_p * n_arg)(*[a.ctypes.data for a in self._inputs])
+        res = (ctypes.c_void_p * n_res)(self._output.ctypes.data)
+        self._call = getattr(lib, fn.name())
+        self._call.restype = ctypes.c_int
+        self._args = (arg, res, self._iw.ctypes.data_as(ctypes.c_void_p),
+                      self._w.ctypes.data_as(ctypes.c_void_p), ctypes.c_int(0))
+        self._lib = lib  # keep the library loaded as long as the buffers point into it
+
+    def __call__(self, *inputs: ArrayLike) -> np.ndarray:
+        if len(inputs) != self._fn.n_in():
+            raise ValueError(f"{self._fn.name()}: expected {self._fn.n_in()} inputs, "
+                             f"got {len(inputs)}")
+        if not self.compiled:
+            return np.asarray(self._fn(*inputs), dtype=float).ravel()
+        for buf, value in zip(self._inputs, inputs):
+            buf[:] = value
+        if self._call(*self._args) != 0:
+            raise RuntimeError(f"{self._fn.name()}: the compiled function reported an error")
+        return self._output.copy()
