@@ -123,8 +123,7 @@ class FaultCode(enum.IntEnum):
 
     WATCHDOG = 1       #: watchdog tripped; ``detail`` = ms since the last valid command
     BAD_FRAMES = 2     #: bad frames received; ``detail`` = count since the last report
-    BAD_GAINS = 3      #: SET_GAINS rejected; ``detail`` = index of the bad field
-    STALL = 4          #: PWM saturated with a wheel at rest; ``detail`` = wheel (0 l, 1 r)
+    BAD_GAINS = 3      #: SET_GAINS rejected
 
 
 # --------------------------------------------------------------------------- messages
