@@ -1,0 +1,64 @@
+"""``wmr-design zn``: Ziegler-Nichols PI gains of a wheel motor beside the paper's Table 5."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``zn`` sub-command."""
+    p = subparsers.add_parser(
+        "zn", help="Ziegler-Nichols PI gains of a wheel speed loop (PWM counts per rad/s)",
+        description="Ziegler-Nichols tuning of one wheel's PI speed controller on the "
+                    "linearised motor model discretised at the LLC sample time, printed beside "
+                    "the paper's Table 5.")
+    p.add_argument("--motor", choices=("left", "right"), default="left")
+    p.add_argument("--method", choices=("ultimate", "reaction"), default="ultimate")
+    p.add_argument("--wheel-speed", type=float, default=1.8, metavar="RAD_S",
+                   help="operating point of the linearisation (default 1.8 rad/s, Table 6)")
+    p.add_argument("--config", metavar="FILE", help="configuration TOML (default: built-in)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=_zn_command)
+
+
+def zn_result(config: Any, motor: str, method: str, wheel_speed: float = 1.8) -> dict[str, Any]:
+    """The ``zn`` command's result as a dict (also used by the report)."""
+    from .ziegler_nichols import motor_loop, reaction_curve, ultimate_gain
+
+    plant = motor_loop(config, motor, wheel_speed=wheel_speed)
+    result = ultimate_gain(plant) if method == "ultimate" else reaction_curve(plant)
+    paper = config.llc.pi_left if motor == "left" else config.llc.pi_right
+    out = {"motor": motor, "wheel_speed": wheel_speed, "sample_time": config.llc.sample_time,
+           **result.to_dict(),
+           "pi": result.gains["PI"].to_dict(),
+           "paper_table5": {"kp": paper.kp, "ki": paper.ki}}
+    out["pi"].pop("kd")
+    return out
+
+
+def _zn_command(args: argparse.Namespace) -> int:
+    from ..config import Config, load_config
+
+    cfg = load_config(args.config) if args.config else Config()
+    res = zn_result(cfg, args.motor, args.method, args.wheel_speed)
+    if args.json:
+        json.dump(res, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+        return 0
+    print(f"Ziegler-Nichols, {args.method} method, {args.motor} motor "
+          f"(PWM counts -> wheel speed rad/s, linearised at {args.wheel_speed} rad/s, "
+          f"T_s = {cfg.llc.sample_time * 1e3:g} ms)")
+    if args.method == "ultimate":
+        print(f"  K_u = {res['ku']:.6g} counts/(rad/s)   T_u = {res['tu'] * 1e3:.6g} ms   "
+              f"(simulated at K_u: period {res['check']['period'] * 1e3:.6g} ms, "
+              f"amplitude ratio {res['check']['amplitude_ratio']:.4f})")
+    else:
+        print(f"  K = {res['K']:.6g} (rad/s)/count   L = {res['L'] * 1e3:.6g} ms   "
+              f"T = {res['T'] * 1e3:.6g} ms")
+    print(f"  {'':10} {'ours':>12} {'Table 5':>12}")
+    print(f"  {'k_p':10} {res['pi']['kp']:12.5g} {res['paper_table5']['kp']:12.5g}")
+    print(f"  {'k_i [1/s]':10} {res['pi']['ki']:12.5g} {res['paper_table5']['ki']:12.5g}")
+    return 0
