@@ -1,0 +1,182 @@
+"""Configuration space of the robot's centre: grown, merged and clipped obstacles (paper 2.2).
+
+"The obstacles are grown considering the maximum dimensions of the robot. The obstacles
+close to each other are merged into a single obstacle. All the path planning is done on
+the grown configuration space" (paper 2.2).  Here:
+
+1. each obstacle polygon is grown by ``r = geometry.robot_radius + geometry.safety_margin``
+   with mitred corners (``planning.mitre_limit``): the grown polygon keeps one vertex per
+   corner (the visibility graph stays small) and contains the exact, round-cornered grown
+   obstacle, so a path clear of it keeps the robot's whole disc clear;
+2. grown obstacles that overlap, touch, or are closer than ``planning.merge_gap`` are
+   merged: their union is closed (dilated by half the gap, eroded back), which fills the
+   narrow passage between them; an obstacle with no close neighbour keeps its exact shape;
+3. the walls: the centre must stay ``r`` away from them, so the free space is the arena
+   shrunk by ``r`` (a convex rectangle) minus the grown obstacles, each clipped to it.
+
+Enclosed free pockets (holes of a merged obstacle) are kept: they are free space, just
+unreachable from outside, which the planner reports as :class:`~.astar.NoPathError`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Iterable
+
+import numpy as np
+import shapely
+from shapely.geometry import Polygon, box
+
+from ..config import Arena, Config, Obstacle
+
+__all__ = ["PlanningError", "EndpointError", "FreeSpace", "grow_obstacles"]
+
+
+class PlanningError(ValueError):
+    """The planning input (obstacles, arena, robot size) is unusable."""
+
+
+class EndpointError(PlanningError):
+    """The start or the goal lies outside the arena, too near a wall, or inside an obstacle."""
+
+
+def _as_polygon(obstacle: Any, k: int) -> Polygon:
+    if isinstance(obstacle, Polygon):
+        poly = obstacle
+    else:
+        pts = obstacle.points if isinstance(obstacle, Obstacle) else obstacle
+        arr = np.asarray(pts, dtype=float)
+        if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) < 3 or not np.all(np.isfinite(arr)):
+            raise PlanningError(f"obstacle {k}: expected at least three finite (x, y) vertices, "
+                                f"got an array of shape {arr.shape}")
+        poly = Polygon(arr)
+    if not poly.is_valid:
+        poly = shapely.make_valid(poly)
+    return poly
+
+
+def _polygons(geom: Any) -> list[Polygon]:
+    """The non-empty polygons of any (multi-part) geometry."""
+    return [g for g in shapely.get_parts(geom) if g.geom_type == "Polygon" and g.area > 0]
+
+
+@dataclass(frozen=True, eq=False)
+class FreeSpace:
+    """Where the robot's centre may go: a rectangle minus grown obstacles.
+
+    Attributes
+    ----------
+    polygons : tuple of shapely.Polygon
+        Grown, merged obstacles clipped to ``bounds``; pairwise disjoint interiors.
+    bounds : (xmin, ymin, xmax, ymax)
+        The arena shrunk by ``radius`` (the walls as a constraint).
+    radius : float
+        Growing radius r [m].
+    arena : Arena
+    obstacles : tuple of shapely.Polygon
+        The obstacles as given.
+    """
+
+    polygons: tuple[Polygon, ...]
+    bounds: tuple[float, float, float, float]
+    radius: float
+    arena: Arena
+    obstacles: tuple[Polygon, ...]
+
+    @property
+    def union(self) -> Any:
+        """All grown obstacles as one (Multi)Polygon."""
+        return shapely.union_all(self.polygons) if self.polygons else Polygon()
+
+    def check_point(self, name: str, point: Any, tol: float = 1e-9) -> np.ndarray:
+        """``point`` as an array, after checking that the robot's centre may be there.
+
+        Raises
+        ------
+        EndpointError
+            Outside the arena, nearer a wall than ``radius``, or inside a grown obstacle.
+        """
+        p = np.asarray(point, dtype=float).reshape(-1)
+        if p.shape != (2,) or not np.all(np.isfinite(p)):
+            raise EndpointError(f"{name}: expected a finite (x, y) point, got {point!r}")
+        x, y = p
+        w, h = self.arena.width, self.arena.height
+        if not (0.0 <= x <= w and 0.0 <= y <= h):
+            raise EndpointError(f"{name} ({x:.3f}, {y:.3f}) lies outside the arena "
+                                f"[0, {w}] x [0, {h}] m")
+        x0, y0, x1, y1 = self.bounds
+        if not (x0 - tol <= x <= x1 + tol and y0 - tol <= y <= y1 + tol):
+            raise EndpointError(f"{name} ({x:.3f}, {y:.3f}) is nearer than {self.radius:.3f} m "
+                                "(robot radius + safety margin) to a wall; move it inwards or "
+                                "reduce geometry.safety_margin")
+        for k, poly in enumerate(self.polygons):
+            if shapely.contains_xy(poly.buffer(-tol) if tol else poly, x, y):
+                raise EndpointError(f"{name} ({x:.3f}, {y:.3f}) lies inside grown obstacle {k} "
+                                    f"(obstacles are grown by {self.radius:.3f} m); choose a "
+                                    "point farther from the obstacles")
+        return p
+
+    def to_dict(self) -> dict[str, Any]:
+        """Grown polygons (exterior rings, [m]), bounds and radius."""
+        return {"grown_obstacles": [np.asarray(p.exterior.coords)[:-1].tolist()
+                                    for p in self.polygons],
+                "bounds": list(self.bounds), "radius": self.radius}
+
+
+def grow_obstacles(obstacles: Iterable[Any], arena: Arena, config: Config) -> FreeSpace:
+    """Grow, merge and clip the obstacles (paper 2.2; steps in the module docstring).
+
+    Parameters
+    ----------
+    obstacles : iterable of Obstacle, (k, 2) array_like or shapely.Polygon
+        Obstacle polygons in the world frame [m].
+    arena : Arena
+    config : Config
+        ``geometry.robot_radius + geometry.safety_margin`` is the growing radius;
+        ``planning.merge_gap`` and ``planning.mitre_limit``.
+
+    Returns
+    -------
+    FreeSpace
+
+    Raises
+    ------
+    PlanningError
+        A malformed obstacle, or a robot too large for the arena.
+
+    Examples
+    --------
+    >>> from wmr_design.config import Arena, Config
+    >>> fs = grow_obstacles([[(1, 1), (2, 1), (2, 2), (1, 2)]], Arena(3.0, 3.0), Config())
+    >>> [round(v, 2) for v in fs.polygons[0].bounds]
+    [0.89, 0.89, 2.11, 2.11]
+    """
+    geo, pl = config.geometry, config.planning
+    r = geo.robot_radius + geo.safety_margin
+    if 2 * r >= min(arena.width, arena.height):
+        raise PlanningError(f"the robot (radius + margin {r:.3f} m) does not fit in the "
+                            f"{arena.width} x {arena.height} m arena")
+    given = tuple(_as_polygon(o, k) for k, o in enumerate(obstacles))
+    parts = [p for g in given for p in _polygons(g)]
+    grown = list(shapely.buffer(np.array(parts, dtype=object), r, join_style="mitre",
+                                mitre_limit=pl.mitre_limit)) if parts else []
+    if pl.merge_gap > 0 and len(grown) > 1:
+        half = pl.merge_gap / 2
+        dilated = shapely.buffer(np.array(grown, dtype=object), half, join_style="mitre",
+                                 mitre_limit=pl.mitre_limit)
+        closed = shapely.union_all(dilated).buffer(-half, join_style="mitre",
+                                                   mitre_limit=pl.mitre_limit)
+        tree = shapely.STRtree(grown)
+        merged = []
+        for comp in _polygons(closed):
+            members = tree.query(comp, predicate="intersects")
+            if len(members) == 1:
+                merged.append(grown[int(members[0])])  # no close neighbour: exact shape
+            else:
+                merged.append(shapely.union_all([comp, *(grown[int(i)] for i in members)]))
+        grown = merged
+    bounds = (r, r, arena.width - r, arena.height - r)
+    union = shapely.union_all(grown) if grown else Polygon()
+    clipped = union.intersection(box(*bounds)).simplify(1e-9)
+    return FreeSpace(polygons=tuple(_polygons(clipped)), bounds=bounds, radius=r, arena=arena,
+                     obstacles=given)

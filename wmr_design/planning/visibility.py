@@ -1,0 +1,189 @@
+"""Visibility graph of the grown obstacles and its adjacency matrix (paper 2.2, Fig 3).
+
+Nodes are the vertices of the grown obstacles (every ring, holes included) followed by
+extra points (the start and the goal).  Two nodes are joined when the straight segment
+between them does not enter the interior of any grown obstacle; the free space is a
+convex rectangle minus the obstacles, so the walls never block a segment between two
+nodes inside it.  "The information regarding inter-node connection along the path is
+stored in an adjacency matrix" (paper 2.2): ``A[i, j]`` is the Euclidean length of the
+segment when it is free and ``inf`` when it is blocked (and on the diagonal).
+
+The test is vectorised, in three passes over all node pairs at once:
+
+1. a segment that leaves one of its end points straight into an obstacle is blocked
+   (``shapely.contains_xy`` on a point a micrometre along it; the obstacle's own edges
+   are exempt) -- this settles most vertex-to-vertex pairs without an edge test;
+2. an STRtree of the obstacle edges returns, in one bulk query, the (segment, edge)
+   pairs whose bounding boxes overlap; on those numpy decides a *proper crossing* (each
+   segment's end points strictly on opposite sides of the other's line) and a *grazed
+   vertex* (an obstacle vertex within ``tol`` of the open segment; such a segment is
+   blocked, and the two segments to and from that vertex give a path of the same
+   length);
+3. a segment with neither lies wholly inside or wholly outside each obstacle (or runs
+   along an edge), so its midpoint decides (``contains_xy`` is false on the boundary).
+
+For n nodes and m edges this is O(n^2) vectorised work plus numpy on the candidate
+pairs, instead of the O(n^2 m) loop of shapely predicates.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import shapely
+
+from .obstacles import FreeSpace
+
+__all__ = ["VisibilityGraph", "visibility_graph", "obstacle_edges"]
+
+
+def obstacle_edges(free: FreeSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices (n, 2), edges (n, 2, 2) and ring successors (n,) of the grown obstacles.
+
+    Every ring (exteriors and holes) is closed, so vertex ``k`` is the start point of
+    edge ``k`` and ``ring_next[k]`` the index of its end point.
+    """
+    verts, nxt, offset = [], [], 0
+    for poly in free.polygons:
+        for ring in (poly.exterior, *poly.interiors):
+            c = np.asarray(ring.coords)[:-1]
+            verts.append(c)
+            nxt.append(offset + (np.arange(len(c)) + 1) % len(c))
+            offset += len(c)
+    if not verts:
+        return np.empty((0, 2)), np.empty((0, 2, 2)), np.empty(0, int)
+    v, ring_next = np.concatenate(verts), np.concatenate(nxt)
+    return v, np.stack([v, v[ring_next]], axis=1), ring_next
+
+
+@dataclass(frozen=True, eq=False)
+class VisibilityGraph:
+    """Nodes and adjacency matrix of a visibility graph.
+
+    Attributes
+    ----------
+    nodes : ndarray, shape (n, 2)
+        Obstacle vertices, then the extra points (start, goal) [m].
+    adjacency : ndarray, shape (n, n)
+        Segment length [m] where two nodes see each other, ``inf`` otherwise
+        (and on the diagonal); symmetric.
+    n_vertices : int
+        How many of the nodes are obstacle vertices (the rest are the extra points).
+    """
+
+    nodes: np.ndarray
+    adjacency: np.ndarray
+    n_vertices: int
+
+    @property
+    def edges(self) -> np.ndarray:
+        """The visible node pairs (i < j), shape (k, 2)."""
+        i, j = np.nonzero(np.triu(np.isfinite(self.adjacency), 1))
+        return np.column_stack([i, j])
+
+    def to_networkx(self) -> Any:
+        """A ``networkx.Graph`` with one node per row and ``weight`` = segment length."""
+        import networkx as nx
+
+        g = nx.Graph()
+        g.add_nodes_from(range(len(self.nodes)))
+        e = self.edges
+        g.add_weighted_edges_from(zip(e[:, 0].tolist(), e[:, 1].tolist(),
+                                      self.adjacency[e[:, 0], e[:, 1]].tolist()))
+        return g
+
+    def to_dict(self) -> dict[str, Any]:
+        """Nodes and visible pairs (the adjacency matrix is implied by them)."""
+        return {"nodes": self.nodes.tolist(), "edges": self.edges.tolist(),
+                "n_vertices": self.n_vertices}
+
+
+def _visible_pairs(nodes: np.ndarray, edges: np.ndarray, ring_next: np.ndarray, union: Any,
+                   i: np.ndarray, j: np.ndarray, tol: float) -> np.ndarray:
+    """Boolean mask over the pairs (i, j): True where the segment is free."""
+    p, q = nodes[i], nodes[j]
+    d = q - p
+    length = np.hypot(d[:, 0], d[:, 1])
+    free = np.ones(len(i), bool)
+    if union.is_empty:
+        return free
+    # 1. leaving an end point straight into an obstacle (probe 1e3 tol along the segment)
+    step = np.minimum(1e3 * tol, 0.25 * length) / np.maximum(length, 1e-300)
+    ends = np.concatenate([p + step[:, None] * d, q - step[:, None] * d])
+    inside = shapely.contains_xy(union, ends[:, 0], ends[:, 1]).reshape(2, -1).any(axis=0)
+    n_v = len(ring_next)
+    ring_edge = np.zeros(len(i), bool)
+    vi = i < n_v
+    ring_edge[vi] = ring_next[i[vi]] == j[vi]
+    vj = j < n_v
+    ring_edge[vj] |= ring_next[j[vj]] == i[vj]
+    free[inside & ~ring_edge] = False
+    # 2. proper crossings and grazed vertices, on the STRtree's bounding-box candidates
+    rest = np.flatnonzero(free)
+    tree = shapely.STRtree(shapely.linestrings(edges))
+    hit, edge_idx = tree.query(shapely.linestrings(np.stack([p[rest], q[rest]], axis=1)))
+    if len(hit):
+        seg = rest[hit]
+        px, py, dx, dy, ld = p[seg, 0], p[seg, 1], d[seg, 0], d[seg, 1], length[seg]
+        ax, ay = edges[edge_idx, 0, 0], edges[edge_idx, 0, 1]
+        bx, by = edges[edge_idx, 1, 0], edges[edge_idx, 1, 1]
+        ex, ey = bx - ax, by - ay
+        le = np.hypot(ex, ey)
+        apx, apy = ax - px, ay - py
+        c1 = dx * apy - dy * apx                          # side of a w.r.t. p->q
+        c2 = dx * (by - py) - dy * (bx - px)              # side of b w.r.t. p->q
+        c3 = ey * apx - ex * apy                          # side of p w.r.t. a->b
+        c4 = ex * (py + dy - ay) - ey * (px + dx - ax)    # side of q w.r.t. a->b
+        t1, t2 = tol * ld, tol * le
+        crossing = ((np.maximum(c1, c2) > t1) & (np.minimum(c1, c2) < -t1)
+                    & (np.maximum(c3, c4) > t2) & (np.minimum(c3, c4) < -t2))
+        along = apx * dx + apy * dy                       # |pq| times the projection of a
+        grazing = (np.abs(c1) <= t1) & (along > t1) & (along < ld * ld - t1)
+        free[seg[crossing | grazing]] = False
+    # 3. wholly inside an obstacle: the midpoint decides
+    rest = np.flatnonzero(free)
+    mid = 0.5 * (p[rest] + q[rest])
+    free[rest[shapely.contains_xy(union, mid[:, 0], mid[:, 1])]] = False
+    return free
+
+
+def visibility_graph(free: FreeSpace, points: Any = (), *, tol: float = 1e-9) -> VisibilityGraph:
+    """Build the visibility graph of the grown obstacles plus ``points``.
+
+    Parameters
+    ----------
+    free : FreeSpace
+        From :func:`~wmr_design.planning.obstacles.grow_obstacles`.
+    points : array_like, shape (k, 2)
+        Extra nodes appended after the obstacle vertices (start and goal); they should
+        have been checked with :meth:`FreeSpace.check_point`.
+    tol : float
+        Distance [m] under which a vertex counts as lying on a segment's line.
+
+    Returns
+    -------
+    VisibilityGraph
+
+    Examples
+    --------
+    >>> from wmr_design.config import Arena, Config
+    >>> from wmr_design.planning.obstacles import grow_obstacles
+    >>> fs = grow_obstacles([[(1, 1), (2, 1), (2, 2), (1, 2)]], Arena(3.0, 3.0), Config())
+    >>> vg = visibility_graph(fs, [(0.5, 1.5), (2.5, 1.5)])
+    >>> bool(vg.adjacency[4, 5] == float("inf")), len(vg.edges)   # square between them
+    (True, 8)
+    """
+    verts, edges, ring_next = obstacle_edges(free)
+    extra = np.asarray(points, dtype=float).reshape(-1, 2)
+    nodes = np.concatenate([verts, extra])
+    n = len(nodes)
+    adjacency = np.full((n, n), np.inf)
+    i, j = np.triu_indices(n, 1)
+    ok = _visible_pairs(nodes, edges, ring_next, free.union, i, j, tol)
+    i, j = i[ok], j[ok]
+    dist = np.hypot(*(nodes[j] - nodes[i]).T)
+    adjacency[i, j] = dist
+    adjacency[j, i] = dist
+    return VisibilityGraph(nodes=nodes, adjacency=adjacency, n_vertices=len(verts))

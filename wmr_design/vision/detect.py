@@ -1,0 +1,369 @@
+"""Detection of the robot's pose and of the obstacles in an overhead frame (paper 2.2).
+
+The paper's pipeline, step by step (thresholds in ``config.vision``, HSV in OpenCV's
+ranges: H in [0, 180), S and V in [0, 255]):
+
+1. Background suppression by thresholding: the carpet is light and unsaturated, the
+   obstacles are dark (V <= ``foreground_value_max``), the markers bright and saturated.
+2. The red centroid marker: red pixels (hue within ``red_hue_tolerance`` of 0/180,
+   S >= ``min_saturation``, V >= ``min_marker_value``) form blobs; the marker is the blob
+   whose area matches the marker's expected area (``markings.red_diameter`` through the
+   local scale of the calibration) within ``red_area_tolerance`` -- "differentiated from
+   all other red regions in an image on the basis of its area" (paper 2.2).  Among
+   several such blobs the one with a green partner wins.
+3. The green heading marker: the green blob whose distance from the red centroid is
+   closest to ``markings.green_offset`` (within ``green_offset_tolerance``).
+   Pose = red centroid, heading = direction red -> green (DESIGN.md).
+4. Obstacles: the dark mask minus the robot's own footprint (a disc of
+   ``robot_exclusion_scale`` plate radii around the red centroid, which removes the
+   chassis rim), cleaned by a morphological opening and closing, outer contours
+   (``cv2.findContours``) approximated as polygons (``cv2.approxPolyDP``), small blobs
+   dropped.  A contour runs through the centres of the boundary pixels, half a pixel
+   inside the blob's edge, so each polygon is grown by half a pixel before it is mapped
+   to metres.
+
+:func:`detect_pose` runs steps 2-3 only (the per-frame path of the deploy loop), and with
+``near=`` only in a window around the previous pose.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import cv2
+import numpy as np
+
+from ..config import Arena, Config, Goal, Obstacle, Pose, Scenario
+from .calibration import Calibration
+
+__all__ = ["DetectionError", "ImageError", "RobotNotFound", "Scene", "detect_scene",
+           "detect_pose", "calibration_for"]
+
+
+class ImageError(ValueError):
+    """The image is not a BGR uint8 frame of the calibrated size."""
+
+
+class DetectionError(RuntimeError):
+    """Base of the failures to find something in a valid frame."""
+
+
+class RobotNotFound(DetectionError):
+    """The frame shows no red marker of the right area with a green marker beside it."""
+
+
+def calibration_for(config: Config, where: Calibration | Scenario | Arena | None) -> Calibration:
+    """The calibration of a frame: given, or from ``config`` and an arena (default 3.0 x 2.4 m)."""
+    if isinstance(where, Calibration):
+        return where
+    if isinstance(where, Scenario):
+        return Calibration.from_config(config, where.arena)
+    if where is None or isinstance(where, Arena):
+        return Calibration.from_config(config, where or Arena())
+    raise TypeError(f"expected a Calibration, Scenario or Arena, got {type(where).__name__}")
+
+
+def _check_image(image: Any, cal: Calibration) -> np.ndarray:
+    if not isinstance(image, np.ndarray):
+        raise ImageError(f"expected a numpy array (an OpenCV BGR image), got {type(image).__name__}")
+    if image.dtype != np.uint8:
+        raise ImageError(f"expected dtype uint8, got {image.dtype}; convert with "
+                         "np.clip(img, 0, 255).astype(np.uint8)")
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ImageError(f"expected a colour image of shape (height, width, 3) in BGR order, "
+                         f"got shape {image.shape}")
+    if image.shape[:2] != (cal.height, cal.width):
+        raise ImageError(f"expected a {cal.width} x {cal.height} frame (config.camera), got "
+                         f"{image.shape[1]} x {image.shape[0]}; set camera.width/height or "
+                         "resize the frame")
+    return np.ascontiguousarray(image)
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """What one overhead frame shows.
+
+    Attributes
+    ----------
+    pose : (x, y, theta)
+        Robot pose in the world frame [m, m, rad], theta in (-pi, pi].
+    obstacles : list of ndarray, each (k, 2)
+        Obstacle polygons [m], vertices in image-contour order.
+    red_px, green_px : (u, v)
+        Pixel centroids of the two markers.
+    obstacles_px : list of ndarray, each (k, 2)
+        The same polygons in pixels.
+    calibration : Calibration
+        The mapping used.
+    """
+
+    pose: tuple[float, float, float]
+    obstacles: list[np.ndarray]
+    red_px: tuple[float, float]
+    green_px: tuple[float, float]
+    obstacles_px: list[np.ndarray] = field(default_factory=list)
+    calibration: Calibration | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"pose": {"x", "y", "theta"}, "obstacles": [[[x, y], ...], ...]}`` (the CLI's JSON)."""
+        x, y, theta = self.pose
+        return {"pose": {"x": x, "y": y, "theta": theta},
+                "obstacles": [np.asarray(p).tolist() for p in self.obstacles]}
+
+    def to_scenario(self, goal: tuple[float, float], arena: Arena | None = None) -> Scenario:
+        """A planning scenario: the detected obstacles and pose as start, plus a goal."""
+        x, y, theta = self.pose
+        obstacles = tuple(Obstacle(tuple((float(a), float(b)) for a, b in p))
+                          for p in self.obstacles)
+        return Scenario(arena=arena or Arena(), obstacles=obstacles, start=Pose(x, y, theta),
+                        goal=Goal(float(goal[0]), float(goal[1])))
+
+    def annotate(self, image: np.ndarray) -> np.ndarray:
+        """A copy of ``image`` with the polygons (magenta), the pose and the heading drawn on it."""
+        out = image.copy()
+        for poly in self.obstacles_px:
+            cv2.polylines(out, [np.round(poly).astype(np.int32).reshape(-1, 1, 2)], True,
+                          (255, 0, 255), 2, cv2.LINE_AA)
+        r = np.round(self.red_px).astype(int)
+        g = np.round(self.green_px).astype(int)
+        tip = np.round(np.asarray(self.red_px) + 3.0 * (np.asarray(self.green_px)
+                                                        - np.asarray(self.red_px))).astype(int)
+        cv2.circle(out, tuple(int(v) for v in r), 4, (255, 255, 0), 1, cv2.LINE_AA)
+        cv2.circle(out, tuple(int(v) for v in g), 3, (255, 255, 0), 1, cv2.LINE_AA)
+        cv2.arrowedLine(out, tuple(int(v) for v in r), tuple(int(v) for v in tip), (255, 255, 0),
+                        2, cv2.LINE_AA, tipLength=0.3)
+        return out
+
+    def plot(self, ax: Any = None, image: np.ndarray | None = None, arena: Arena | None = None):
+        """Fig 2: the frame (if given) under the detected polygons and pose, in metres."""
+        import matplotlib.pyplot as plt
+        from matplotlib.patches import Polygon as MplPolygon
+
+        if ax is None:
+            _, ax = plt.subplots(figsize=(6.4, 5.0))
+        arena = arena or Arena()
+        if image is not None:
+            ax.imshow(image[..., ::-1], extent=(0.0, arena.width, 0.0, arena.height),
+                      origin="upper", interpolation="nearest")
+        for k, poly in enumerate(self.obstacles):
+            ax.add_patch(MplPolygon(poly, closed=True, fill=False, edgecolor="magenta", lw=1.5,
+                                    label="detected obstacles" if k == 0 else None))
+        x, y, theta = self.pose
+        ax.plot([x], [y], "o", color="red", ms=5, label="pose (red marker)")
+        ax.annotate("", xy=(x + 0.2 * math.cos(theta), y + 0.2 * math.sin(theta)), xytext=(x, y),
+                    arrowprops={"arrowstyle": "->", "color": "lime", "lw": 2})
+        ax.set_xlim(0.0, arena.width)
+        ax.set_ylim(0.0, arena.height)
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title("Detected scene")
+        ax.legend(loc="upper left", fontsize=8)
+        return ax
+
+
+# --------------------------------------------------------------------------- markers
+
+def _blobs(mask: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int, int, int]]]:
+    """Pixel areas and bounding boxes (u, v, w, h) of the outer blobs of a binary mask.
+
+    ``cv2.findContours`` is several times faster than a connected-component labelling
+    of the whole frame; the area of a blob is its polygon area plus half its
+    perimeter plus one (Pick's theorem for the pixel centres on and inside it).
+    """
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    areas = np.array([cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True) + 1.0 for c in contours])
+    return areas, [cv2.boundingRect(c) for c in contours]
+
+
+def _centroid(img: np.ndarray, mask: np.ndarray, box: tuple[int, int, int, int],
+              channel: int) -> np.ndarray:
+    """Sub-pixel centroid (u, v) of one marker blob, weighted by its colour contrast.
+
+    The weight of a pixel is how much its ``channel`` (2: red, 1: green) exceeds the
+    larger of the other two, which grows linearly with the fraction of the pixel the
+    marker covers on an anti-aliased or blurred edge; the blob's 1-pixel-dilated mask
+    keeps neighbouring markers out.
+    """
+    u, v, w, h = box
+    u0, v0 = max(u - 1, 0), max(v - 1, 0)
+    u1, v1 = min(u + w + 1, mask.shape[1]), min(v + h + 1, mask.shape[0])
+    roi = img[v0:v1, u0:u1].astype(np.int16)
+    others = np.maximum(roi[..., (channel + 1) % 3], roi[..., (channel + 2) % 3])
+    keep = cv2.dilate(mask[v0:v1, u0:u1], np.ones((3, 3), np.uint8)) > 0
+    weight = np.where(keep, np.clip(roi[..., channel] - others, 0, None), 0).astype(float)
+    total = weight.sum()
+    if total <= 0:
+        return np.array([u + (w - 1) / 2.0, v + (h - 1) / 2.0])
+    vv, uu = np.mgrid[v0:v1, u0:u1]
+    return np.array([(weight * uu).sum() / total, (weight * vv).sum() / total])
+
+
+def _find_markers(img: np.ndarray, hsv: np.ndarray, offset: np.ndarray, config: Config,
+                  cal: Calibration) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel centroids (full-frame coordinates) of the red and green markers."""
+    vs, m = config.vision, config.markings
+    lo_s, lo_v = vs.min_saturation, vs.min_marker_value
+    tol = vs.red_hue_tolerance
+    red = cv2.inRange(hsv, (0, lo_s, lo_v), (tol, 255, 255))
+    red |= cv2.inRange(hsv, (180 - tol, lo_s, lo_v), (180, 255, 255))
+    areas, boxes = _blobs(red)
+    if len(areas) == 0:
+        raise RobotNotFound("no red pixels in the frame: the robot's red marker is not visible "
+                            "(check vision.red_hue_tolerance, min_saturation, min_marker_value)")
+    centres = np.array([(u + w / 2.0, v + h / 2.0) for u, v, w, h in boxes]) + offset
+    mpp = cal.metres_per_pixel(centres)
+    expected = math.pi * (m.red_diameter / 2) ** 2 / mpp ** 2
+    ratio = areas / expected
+    ok = np.flatnonzero(np.abs(ratio - 1.0) <= vs.red_area_tolerance)
+    if len(ok) == 0:
+        best = ratio[np.argmin(np.abs(np.log(ratio)))]
+        raise RobotNotFound(f"no red blob has the red marker's area (expected {expected[0]:.0f} "
+                            f"px +-{vs.red_area_tolerance:.0%}; the closest blob has "
+                            f"{best:.2f} times that): the robot is not in the frame")
+    green = cv2.inRange(hsv, (vs.green_hue_low, lo_s, lo_v), (vs.green_hue_high, 255, 255))
+    gareas, gboxes = _blobs(green)
+    if len(gareas):
+        gcentres = np.array([(u + w / 2.0, v + h / 2.0) for u, v, w, h in gboxes]) + offset
+        gexpected = math.pi * (m.green_diameter / 2) ** 2 / cal.metres_per_pixel(gcentres) ** 2
+        big = np.flatnonzero(gareas >= 0.25 * gexpected)
+        gworld = cal.pixel_to_world(gcentres[big])
+    for i in ok[np.argsort(np.abs(np.log(ratio[ok])))]:
+        if len(gareas) == 0 or len(big) == 0:
+            break
+        r = _centroid(img, red, boxes[i], 2)
+        dev = np.abs(np.hypot(*(gworld - cal.pixel_to_world(r + offset)).T) / m.green_offset - 1.0)
+        j = int(np.argmin(dev))
+        if dev[j] <= vs.green_offset_tolerance:
+            return r + offset, _centroid(img, green, gboxes[big[j]], 1) + offset
+    raise RobotNotFound(f"found a red marker of the right area but no green marker "
+                        f"{m.green_offset:.3f} m (+-{vs.green_offset_tolerance:.0%}) from it; "
+                        "check vision.green_hue_low/high and markings.green_offset")
+
+
+def _pose_from(red_px: np.ndarray, green_px: np.ndarray, cal: Calibration) -> tuple[float, float, float]:
+    r, g = cal.pixel_to_world(np.array([red_px, green_px]))
+    theta = math.atan2(g[1] - r[1], g[0] - r[0])
+    return (float(r[0]), float(r[1]), theta if theta > -math.pi else math.pi)
+
+
+def detect_pose(image: np.ndarray, config: Config,
+                where: Calibration | Scenario | Arena | None = None, *,
+                near: Sequence[float] | Pose | None = None) -> tuple[float, float, float]:
+    """The robot's pose (x, y, theta) from one frame (steps 2-3 of the module docstring).
+
+    Parameters
+    ----------
+    image : ndarray, (height, width, 3) uint8, BGR
+    config : Config
+    where : Calibration, Scenario or Arena, optional
+        The pixel <-> floor mapping, or the arena of the default mapping.
+    near : (x, y, theta) or Pose, optional
+        A previous pose: only a window of four plate diameters around it is searched
+        first (the whole frame when the robot is not found there).
+
+    Raises
+    ------
+    ImageError
+        Not a uint8 BGR frame of ``config.camera``'s size.
+    RobotNotFound
+        No red marker of the right area with a green one beside it.
+    """
+    cal = calibration_for(config, where)
+    img = _check_image(image, cal)
+    if near is not None:
+        p = (near.x, near.y) if isinstance(near, Pose) else (float(near[0]), float(near[1]))
+        u, v = cal.world_to_pixel(p)
+        half = 2.0 * config.markings.plate_diameter / float(cal.metres_per_pixel((u, v)))
+        u0, v0 = max(int(u - half), 0), max(int(v - half), 0)
+        u1, v1 = min(int(u + half) + 1, cal.width), min(int(v + half) + 1, cal.height)
+        if u0 < u1 and v0 < v1:
+            roi = img[v0:v1, u0:u1]
+            hsv = cv2.cvtColor(roi, cv2.COLOR_BGR2HSV)
+            try:
+                return _pose_from(*_find_markers(roi, hsv, np.array([u0, v0], float), config, cal),
+                                  cal)
+            except RobotNotFound:
+                pass
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    return _pose_from(*_find_markers(img, hsv, np.zeros(2), config, cal), cal)
+
+
+# --------------------------------------------------------------------------- obstacles
+
+def _grow_half_pixel(poly: np.ndarray) -> np.ndarray:
+    """Move each edge of a pixel polygon half a pixel outward (mitred vertices)."""
+    import shapely
+
+    grown = shapely.Polygon(poly).buffer(0.5, join_style="mitre", mitre_limit=2.0)
+    if grown.geom_type != "Polygon" or grown.is_empty:
+        return poly
+    return np.asarray(grown.exterior.coords)[:-1]
+
+
+def detect_scene(image: np.ndarray, config: Config,
+                 where: Calibration | Scenario | Arena | None = None) -> Scene:
+    """Pose and obstacle polygons from one overhead frame (paper 2.2).
+
+    Parameters
+    ----------
+    image : ndarray, (height, width, 3) uint8, BGR
+    config : Config
+        ``vision`` thresholds, ``markings`` sizes, ``camera`` size and homography.
+    where : Calibration, Scenario or Arena, optional
+        The pixel <-> floor mapping, or the arena of the default mapping
+        (default: the paper's 3.0 m x 2.4 m).
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    ImageError
+        Not a uint8 BGR frame of ``config.camera``'s size.
+    RobotNotFound
+        No red marker of the right area with a green one beside it.
+
+    Examples
+    --------
+    >>> from wmr_design.config import Config, default_scenario
+    >>> from wmr_design.vision.render import render_scene
+    >>> cfg, sc = Config(), default_scenario()
+    >>> scene = detect_scene(render_scene(sc, (0.3, 0.3, 0.5), cfg), cfg, sc)
+    >>> [round(v, 2) for v in scene.pose], len(scene.obstacles)
+    ([0.3, 0.3, 0.5], 4)
+    """
+    cal = calibration_for(config, where)
+    img = _check_image(image, cal)
+    vs, m = config.vision, config.markings
+    hsv = cv2.cvtColor(img, cv2.COLOR_BGR2HSV)
+    red_px, green_px = _find_markers(img, hsv, np.zeros(2), config, cal)
+    pose = _pose_from(red_px, green_px, cal)
+
+    _, dark = cv2.threshold(hsv[..., 2], vs.foreground_value_max, 255, cv2.THRESH_BINARY_INV)
+    ring = np.exp(1j * np.linspace(0.0, 2 * np.pi, 48, endpoint=False))
+    ring = complex(pose[0], pose[1]) + vs.robot_exclusion_scale * m.plate_diameter / 2 * ring
+    footprint = cal.world_to_pixel(np.column_stack([ring.real, ring.imag]))
+    cv2.fillPoly(dark, [np.round(footprint * 16).astype(np.int32).reshape(-1, 1, 2)], 0,
+                 lineType=cv2.LINE_8, shift=4)
+    if vs.morph_kernel_px > 1:
+        kernel = np.ones((vs.morph_kernel_px, vs.morph_kernel_px), np.uint8)
+        dark = cv2.morphologyEx(dark, cv2.MORPH_OPEN, kernel)
+        dark = cv2.morphologyEx(dark, cv2.MORPH_CLOSE, kernel)
+    contours, _ = cv2.findContours(dark, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    polys_px, polys = [], []
+    for c in contours:
+        if cv2.contourArea(c) < max(vs.min_obstacle_area_px, 1):
+            continue
+        approx = cv2.approxPolyDP(c, vs.approx_epsilon_px, True).reshape(-1, 2).astype(float)
+        if len(approx) < 3:
+            continue
+        px = _grow_half_pixel(approx)
+        polys_px.append(px)
+        polys.append(cal.pixel_to_world(px))
+    return Scene(pose=pose, obstacles=polys, red_px=(float(red_px[0]), float(red_px[1])),
+                 green_px=(float(green_px[0]), float(green_px[1])), obstacles_px=polys_px,
+                 calibration=cal)

@@ -1,0 +1,240 @@
+"""Synthetic overhead camera: a scenario and a robot pose rendered to a BGR frame.
+
+The frame shows what the paper's ceiling web-cam sees (section 2, Fig 2): a light
+carpet with a fine random texture under an uneven light, dark obstacle blobs, and the
+robot's top plate with its red centroid marker and green heading marker (DESIGN.md,
+"Default scene colours" and "Default robot markings", sizes from ``config.markings``).
+Under the plate a thin dark rim stands for the chassis edge seen from above; the
+detector must not take it for an obstacle (paper 2.2).
+
+Geometry goes through a :class:`~wmr_design.vision.calibration.Calibration`, so a
+homography makes the discs ellipses exactly as a tilted camera would.  Shapes are drawn
+anti-aliased with sub-pixel vertices.
+
+:class:`SceneRenderer` draws the static background once (floor, texture, obstacles,
+light, blur); :meth:`SceneRenderer.render` then only composites the robot, blurring just
+the region around it, which keeps a frame well under a millisecond of drawing for the
+virtual robot's 30 fps camera.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import cv2
+import numpy as np
+
+from ..config import Config, Pose, Scenario
+from .calibration import Calibration
+
+__all__ = ["RenderError", "SceneRenderer", "render_scene",
+           "FLOOR_BGR", "OBSTACLE_BGR", "PLATE_BGR", "RIM_BGR", "RED_BGR", "GREEN_BGR"]
+
+#: Light beige carpet (HSV value about 195, saturation about 60).
+FLOOR_BGR = (150, 175, 195)
+#: Obstacles alternate between navy blue and near-black (paper Fig 2: dark boxes).
+OBSTACLE_BGR = ((70, 35, 20), (35, 35, 35))
+#: Light top plate of the robot.
+PLATE_BGR = (225, 225, 220)
+#: Dark chassis rim around the plate.
+RIM_BGR = (40, 40, 40)
+#: Red centroid marker and green heading marker.
+RED_BGR = (40, 40, 215)
+GREEN_BGR = (60, 185, 50)
+
+_SHIFT = 4                      # sub-pixel bits of the cv2 drawing functions
+_SCALE = float(1 << _SHIFT)
+_CIRCLE = np.exp(1j * np.linspace(0.0, 2 * np.pi, 64, endpoint=False))
+
+
+class RenderError(ValueError):
+    """A rendering option is out of range."""
+
+
+def _as_pose(pose: Any) -> tuple[float, float, float] | None:
+    if pose is None:
+        return None
+    if isinstance(pose, Pose):
+        return (pose.x, pose.y, pose.theta)
+    x, y, theta = (float(v) for v in pose)
+    return (x, y, theta)
+
+
+class SceneRenderer:
+    """Renders frames of one scenario; the static background is drawn once.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Arena and obstacles (the start pose is not drawn; pass a pose to :meth:`render`).
+    config : Config
+        ``camera`` (image size, homography) and ``markings`` (marker sizes).
+    calibration : Calibration, optional
+        Defaults to ``Calibration.from_config(config, scenario.arena)``.
+    rng : numpy.random.Generator or int, optional
+        Source of the carpet texture (default: seed 0, so frames are reproducible).
+    texture : float
+        Standard deviation of the carpet's fine grey-level texture [grey levels].
+    lighting : float
+        Peak-to-peak relative brightness variation of the light gradient across the
+        frame (0.3: from 85 % in one corner to 115 % in the opposite one).
+    blur : float
+        Standard deviation of a Gaussian blur [px] (0: a sharp image).
+    rim : float
+        Width of the dark chassis rim around the plate [m] (0: no rim).
+    noise : float
+        Standard deviation of per-frame sensor noise [grey levels] (0: none).
+
+    Examples
+    --------
+    >>> from wmr_design.config import Config, default_scenario
+    >>> img = SceneRenderer(default_scenario(), Config()).render((0.3, 0.3, 0.0))
+    >>> img.shape, img.dtype
+    ((480, 640, 3), dtype('uint8'))
+    """
+
+    def __init__(self, scenario: Scenario, config: Config, *,
+                 calibration: Calibration | None = None,
+                 rng: np.random.Generator | int | None = None, texture: float = 6.0,
+                 lighting: float = 0.3, blur: float = 0.0, rim: float = 0.006,
+                 noise: float = 0.0) -> None:
+        for name, value, hi in (("texture", texture, 60.0), ("lighting", lighting, 0.8),
+                                ("blur", blur, 10.0), ("rim", rim, 0.1), ("noise", noise, 60.0)):
+            if not (0.0 <= value <= hi):
+                raise RenderError(f"{name}: expected a number in [0, {hi}], got {value!r}")
+        self.scenario = scenario
+        self.config = config
+        self.calibration = calibration or Calibration.from_config(config, scenario.arena)
+        self.blur = float(blur)
+        self.rim = float(rim)
+        self.noise = float(noise)
+        self._rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(
+            0 if rng is None else rng)
+        h, w = config.camera.height, config.camera.width
+        self._light = self._light_field(w, h, lighting)
+        self._raw = self._background(w, h, texture)
+        self._background_image = self._blurred(self._raw)
+
+    # ------------------------------------------------------------------ static part
+    @staticmethod
+    def _light_field(w: int, h: int, lighting: float) -> np.ndarray:
+        """Brightness factor per pixel: a linear ramp along the image diagonal."""
+        u = np.linspace(-0.5, 0.5, w, dtype=np.float32)[None, :]
+        v = np.linspace(-0.5, 0.5, h, dtype=np.float32)[:, None]
+        return (1.0 + lighting * (0.6 * u + 0.4 * v)).astype(np.float32)
+
+    def _background(self, w: int, h: int, texture: float) -> np.ndarray:
+        rng = self._rng
+        img = np.empty((h, w, 3), np.float32)
+        img[:] = FLOOR_BGR
+        if texture > 0:
+            fine = rng.normal(0.0, texture, (h, w, 1)).astype(np.float32)
+            coarse = rng.normal(0.0, texture, (max(h // 24, 2), max(w // 24, 2), 1))
+            coarse = cv2.resize(coarse.astype(np.float32), (w, h), interpolation=cv2.INTER_CUBIC)
+            img += fine + coarse[..., None]
+        for k, obstacle in enumerate(self.scenario.obstacles):
+            pts = self.calibration.world_to_pixel(np.asarray(obstacle.points, dtype=float))
+            self._fill(img, pts, OBSTACLE_BGR[k % len(OBSTACLE_BGR)])
+        img *= self._light[..., None]
+        return np.clip(img, 0, 255).astype(np.uint8)
+
+    def _blurred(self, img: np.ndarray) -> np.ndarray:
+        if self.blur <= 0:
+            return img
+        return cv2.GaussianBlur(img, (0, 0), self.blur)
+
+    @staticmethod
+    def _fill(img: np.ndarray, pts: np.ndarray, colour: Any) -> None:
+        poly = np.round(np.asarray(pts) * _SCALE).astype(np.int32).reshape(-1, 1, 2)
+        cv2.fillPoly(img, [poly], colour, lineType=cv2.LINE_AA, shift=_SHIFT)
+
+    @property
+    def background(self) -> np.ndarray:
+        """The static frame without the robot (read-only view)."""
+        view = self._background_image.view()
+        view.flags.writeable = False
+        return view
+
+    # ------------------------------------------------------------------ per frame
+    def _robot_discs(self, pose: tuple[float, float, float]) -> list[tuple[np.ndarray, tuple]]:
+        """World discs of the robot (centre, radius, colour) projected to pixel polygons."""
+        m = self.config.markings
+        x, y, theta = pose
+        c = complex(x, y)
+        g = c + m.green_offset * complex(np.cos(theta), np.sin(theta))
+        discs = [(c, m.plate_diameter / 2 + self.rim, RIM_BGR)] if self.rim > 0 else []
+        discs += [(c, m.plate_diameter / 2, PLATE_BGR), (c, m.red_diameter / 2, RED_BGR),
+                  (g, m.green_diameter / 2, GREEN_BGR)]
+        out = []
+        for centre, radius, colour in discs:
+            ring = centre + radius * _CIRCLE
+            out.append((self.calibration.world_to_pixel(np.column_stack([ring.real, ring.imag])),
+                        colour))
+        return out
+
+    def render(self, pose: Any, *, rng: np.random.Generator | None = None) -> np.ndarray:
+        """One frame with the robot at ``pose``.
+
+        Parameters
+        ----------
+        pose : Pose or (x, y, theta) or None
+            Robot pose in the world frame [m, m, rad]; None renders no robot.
+        rng : numpy.random.Generator, optional
+            Source of the per-frame sensor noise (when ``noise > 0``); defaults to
+            the renderer's own generator.
+
+        Returns
+        -------
+        ndarray, shape (height, width, 3), uint8
+            BGR image.
+        """
+        p = _as_pose(pose)
+        frame = self._background_image.copy()
+        if p is not None:
+            self._draw_robot(frame, p)
+        if self.noise > 0:
+            n = (rng or self._rng).normal(0.0, self.noise, frame.shape)
+            frame = np.clip(frame + n, 0, 255).astype(np.uint8)
+        return frame
+
+    def _draw_robot(self, frame: np.ndarray, pose: tuple[float, float, float]) -> None:
+        discs = self._robot_discs(pose)
+        h, w = frame.shape[:2]
+        allpts = np.concatenate([pts for pts, _ in discs])
+        if not np.all(np.isfinite(allpts)):
+            return
+        pad = int(np.ceil(4 * self.blur)) + 2
+        u0, v0 = np.floor(allpts.min(axis=0)).astype(int) - pad
+        u1, v1 = np.ceil(allpts.max(axis=0)).astype(int) + pad + 1
+        iu0, iv0, iu1, iv1 = max(u0, 0), max(v0, 0), min(u1, w), min(v1, h)
+        if iu0 >= iu1 or iv0 >= iv1:
+            return  # the robot is outside the frame
+        # composite on the raw (unblurred) background with a margin, blur, paste the inside
+        mu0, mv0, mu1, mv1 = max(iu0 - pad, 0), max(iv0 - pad, 0), min(iu1 + pad, w), min(iv1 + pad, h)
+        patch = self._raw[mv0:mv1, mu0:mu1].copy()
+        cu, cv = self.calibration.world_to_pixel([pose[0], pose[1]])
+        light = float(self._light[int(np.clip(cv, 0, h - 1)), int(np.clip(cu, 0, w - 1))])
+        for pts, colour in discs:
+            self._fill(patch, pts - [mu0, mv0], tuple(min(255.0, c * light) for c in colour))
+        patch = self._blurred(patch)
+        frame[iv0:iv1, iu0:iu1] = patch[iv0 - mv0:iv1 - mv0, iu0 - mu0:iu1 - mu0]
+
+
+def render_scene(scenario: Scenario, pose: Any, config: Config, *,
+                 rng: np.random.Generator | int | None = None, **options: Any) -> np.ndarray:
+    """Render one synthetic overhead frame (BGR uint8, ``config.camera`` size).
+
+    A one-shot convenience around :class:`SceneRenderer` (which see for ``options``:
+    ``calibration``, ``texture``, ``lighting``, ``blur``, ``rim``, ``noise``); for a
+    stream of frames build the renderer once and call its ``render``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    pose : Pose or (x, y, theta) or None
+        None renders no robot.
+    config : Config
+    rng : numpy.random.Generator or int, optional
+        Source of the carpet texture (default seed 0).
+    """
+    return SceneRenderer(scenario, config, rng=rng, **options).render(pose)
