@@ -1,0 +1,112 @@
+"""Discrete PI controller of eq 24 with output saturation and anti-windup.
+
+.. math::
+
+    u(n) = k_p e(n) + k_I \\Big[T_s \\sum_{k \\le n} e(k)\\Big]
+
+The sum includes the current sample, as eq 24 is printed.  The output is
+saturated to [-limit, limit] (the PWM range for the wheel loops).
+
+Anti-windup (the paper is silent): *conditional integration* (clamping).  The
+sample's error is added to the integral unless the output with it would be
+saturated **and** the error pushes further into that saturation; then the
+integral is frozen.  Chosen because it needs no extra tuning constant (unlike
+back-calculation's tracking gain), costs one comparison on the 8-bit MCU, and
+keeps the integral bounded, |k_I I| <= limit + k_p |e|, whatever the error history.
+
+Examples
+--------
+>>> pi = PI(kp=1.0, ki=10.0, dt=0.1, limit=2.0)
+>>> [round(pi.step(1.0), 12) for _ in range(3)]    # 1+1, then saturated, integral frozen
+[2.0, 2.0, 2.0]
+>>> round(pi.integral, 12)
+0.1
+>>> round(pi.step(-1.0), 12)                       # -1 + 10*(0.1-0.1): leaves saturation at once
+-1.0
+"""
+
+from __future__ import annotations
+
+import math
+
+from .pd import ControllerError, _check_dt, _check_gain
+
+__all__ = ["PI"]
+
+
+class PI:
+    """PI controller of eq 24, saturated output, conditional-integration anti-windup.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain k_p (>= 0).
+    ki : float
+        Integral gain k_I [1/s] (>= 0).
+    dt : float
+        Sample time T_s [s].
+    limit : float
+        Output saturation |u| <= limit (> 0; ``math.inf`` for none).
+
+    Attributes
+    ----------
+    integral : float
+        T_s * sum of the integrated errors (the bracket of eq 24).
+    saturated : bool
+        The last output was clipped.
+    """
+
+    __slots__ = ("kp", "ki", "dt", "limit", "integral", "saturated")
+
+    def __init__(self, kp: float, ki: float, dt: float, limit: float = math.inf) -> None:
+        self.kp = _check_gain("kp", kp)
+        self.ki = _check_gain("ki", ki)
+        self.dt = _check_dt(dt)
+        limit = float(limit)
+        if not limit > 0.0:
+            raise ControllerError(f"limit: expected an output limit > 0, got {limit!r}")
+        self.limit = limit
+        self.reset()
+
+    def reset(self) -> None:
+        """Zero the integral."""
+        self.integral = 0.0
+        self.saturated = False
+
+    def step(self, e: float) -> float:
+        """One sample of eq 24: return the saturated u(n)."""
+        lim = self.limit
+        trial = self.integral + e * self.dt
+        u = self.kp * e + self.ki * trial
+        if u > lim:
+            if e <= 0.0:
+                self.integral = trial
+            u = self.kp * e + self.ki * self.integral
+        elif u < -lim:
+            if e >= 0.0:
+                self.integral = trial
+            u = self.kp * e + self.ki * self.integral
+        else:
+            self.integral = trial
+            self.saturated = False
+            return u
+        if u > lim:
+            self.saturated = True
+            return lim
+        if u < -lim:
+            self.saturated = True
+            return -lim
+        self.saturated = False
+        return u
+
+    def to_dict(self) -> dict:
+        """Parameters as a plain dict (no state); an infinite limit is omitted."""
+        d = {"kp": self.kp, "ki": self.ki, "dt": self.dt}
+        if math.isfinite(self.limit):
+            d["limit"] = self.limit
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "PI":
+        """Inverse of :meth:`to_dict`."""
+        return cls(data["kp"], data["ki"], data["dt"], data.get("limit", math.inf))
