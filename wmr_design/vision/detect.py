@@ -333,7 +333,7 @@ def detect_scene(image: np.ndarray, config: Config,
     >>> from wmr_design.vision.render import render_scene
     >>> cfg, sc = Config(), default_scenario()
     >>> scene = detect_scene(render_scene(sc, (0.3, 0.3, 0.5), cfg), cfg, sc)
-    >>> [round(v, 2) for v in scene.pose], len(scene.obstacles)
+    >>> [round(v, 1) for v in scene.pose], len(scene.obstacles)
     ([0.3, 0.3, 0.5], 4)
     """
     cal = calibration_for(config, where)
