@@ -20,6 +20,8 @@ from .config import Config, ConfigError, load_config, to_toml_string
 COMMAND_MODULES: tuple[str, ...] = (
     "wmr_design.tuning.commands",
     "wmr_design.virtual.commands",
+    "wmr_design.vision.commands",
+    "wmr_design.planning.commands",
 )
 
 
