@@ -120,9 +120,24 @@ def motor_transfer_function(config: Config, side: Literal["left", "right"] = "le
     c = np.zeros((1, len(keep)))
     c[0, out] = 1.0
     sys = control.ss(a[np.ix_(keep, keep)], b[keep, col:col + 1], c, [[0.0]])
-    tf = control.ss2tf(sys)
+    tf = _trim(control.ss2tf(sys))
     tf.input_labels, tf.output_labels = [f"pwm_{side[0]}"], [f"omega_{side[0]}"]
     return tf
+
+
+def _trim(tf: control.TransferFunction, rtol: float = 1e-9) -> control.TransferFunction:
+    """Drop numerator coefficients that are round-off of ``ss2tf``.
+
+    Coefficient c_k of s^k is compared at the system's largest pole frequency
+    w, as ``|c_k| w^k`` against the largest such term; terms below ``rtol``
+    are zero (e.g. the s^3 term of a relative-degree-2 plant).
+    """
+    num, den = np.asarray(tf.num[0][0], float), np.asarray(tf.den[0][0], float)
+    w = max(1.0, float(np.max(np.abs(tf.poles()))))
+    powers = np.arange(num.size - 1, -1, -1)
+    size = np.abs(num) * w ** powers
+    num = np.where(size < rtol * size.max(), 0.0, num)
+    return control.tf(np.trim_zeros(num, "f"), den)
 
 
 def discretize(sys: control.LTI, sample_time: float) -> control.LTI:
