@@ -1,0 +1,9 @@
+"""The paper's tests (section 4) on the simulator, each a function returning a result object.
+
+- :mod:`.table6`      LLC without and with PI_offset, both wheels at 1.8 rad/s (Table 6, Figs 13-15)
+- :mod:`.fig16`       displaced start, fixed k = 0.5 against adaptive fusion (Fig 16)
+- :mod:`.pso_tuning`  PSO tuning of the three PD loops on the simulator (the PSO-PD gains)
+- :mod:`.table7`      1.0 rad orientation step, AFT-PD against PSO-PD (Table 7, Figs 17-18)
+- :mod:`.table8`      the default path, cases A, B, C, three controllers (Table 8, Figs 19-22)
+- :mod:`.scenario`    the default path and trajectory, the controllers by name
+"""

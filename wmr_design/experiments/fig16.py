@@ -1,0 +1,82 @@
+"""Fig 16: the robot displaced from the start, fusion with fixed k = 0.5 against adaptive k.
+
+Both runs use AFT-PD on the default trajectory, the same seed and the same start,
+displaced ``config.disturbance.initial_offset`` to the left of the first segment;
+only the fusion weight of eq 22 differs (fixed ``hlc.fusion_k`` or the Table 4
+tuner).  Reported: the time to return to the path (longest excursion beyond
+``sim.path_tolerance``), the mean distance from the path over the run, and the
+eq 5 errors.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..sim.closed_loop import simulate
+from ..sim.disturbances import displaced_start
+from ..sim.result import SimulationResult
+from .scenario import default_trajectory, make_controller
+
+__all__ = ["Fig16Result", "fig16"]
+
+
+@dataclass(frozen=True)
+class Fig16Result:
+    """The fixed-k and adaptive-k runs of Fig 16."""
+
+    fixed: SimulationResult
+    adaptive: SimulationResult
+    offset: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """Time to return and mean distance from the path of both runs."""
+        out = {"offset": self.offset}
+        for name, r in (("fixed_k", self.fixed), ("adaptive_k", self.adaptive)):
+            ttr = r.metrics.time_to_return
+            out[name] = {"time_to_return": None if math.isinf(ttr) else ttr,
+                         "mean_distance": float(np.mean(r.distance)),
+                         "final_distance": float(r.distance[-1]),
+                         **r.metrics.to_dict()}
+        return out
+
+    def plot(self) -> Any:
+        """Fig 16 (a) fixed k and (b) adaptive k: trajectories and distance from the path."""
+        import matplotlib.pyplot as plt
+
+        fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+        for ax, r, tag in zip(axes[:2], (self.fixed, self.adaptive),
+                              ("(a) fixed k = 0.5", "(b) adaptive k")):
+            p = r.path
+            ax.plot(p[:, 0], p[:, 1], "k--", lw=1, label="path")
+            ax.plot(r.x, r.y, lw=1.2, label="robot")
+            ax.plot(r.x[0], r.y[0], "go", ms=4, label="displaced start")
+            ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal", title=tag)
+            ax.legend(fontsize=8)
+        for r, label in ((self.fixed, "fixed k = 0.5"), (self.adaptive, "adaptive k")):
+            axes[2].plot(r.t, r.distance, lw=0.9, label=label)
+        axes[2].set(xlabel="t [s]", ylabel="distance from path [m]", title="distance from the path")
+        axes[2].legend(fontsize=8)
+        fig.tight_layout()
+        return fig
+
+
+def fig16(config: Config | None = None, *, seed: int | None = None, trajectory: Any = None,
+          duration: float | None = None) -> Fig16Result:
+    """Run Fig 16's two trials (AFT-PD, fixed k then adaptive k)."""
+    config = Config() if config is None else config
+    trajectory = default_trajectory(config) if trajectory is None else trajectory
+    # displaced sideways from the first way-point, across the first segment's direction
+    p = np.asarray(trajectory.path, float)
+    heading = math.atan2(p[1, 1] - p[0, 1], p[1, 0] - p[0, 0]) if len(p) > 1 else 0.0
+    x, y, _ = displaced_start(p[0, 0], p[0, 1], heading, config.disturbance.initial_offset)
+    start = (x, y, float(trajectory.theta[0]))
+    runs = [simulate(config, trajectory, make_controller("aft-pd", config, adaptive_fusion=adaptive),
+                     seed=seed, start=start, duration=duration,
+                     name="AFT-PD, " + ("adaptive k" if adaptive else "fixed k"))
+            for adaptive in (False, True)]
+    return Fig16Result(fixed=runs[0], adaptive=runs[1], offset=config.disturbance.initial_offset)

@@ -1,0 +1,67 @@
+"""The default path of the paper's tests and the high-level controllers by name.
+
+The path is planned on the scenario (grown obstacles, visibility graph, A*;
+:func:`wmr_design.planning.astar.plan_path`) and timed by
+:func:`wmr_design.planning.trajectory.build_trajectory` (turning in place at the
+vertices).  Controllers: ``"pd"`` (Table 1 gains, fixed), ``"aft-pd"`` (Table 1
+gains scaled by the LS-adapted fuzzy tuners) and ``"pso-pd"`` (the gains of the
+PSO tuning of :mod:`.pso_tuning`); all use the configured fusion
+(``hlc.adaptive_fusion``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..config import Config, Scenario, default_scenario
+
+__all__ = ["CONTROLLERS", "ExperimentError", "default_trajectory", "make_controller"]
+
+#: Controller names of the CLI and the tables.
+CONTROLLERS = ("pd", "pso-pd", "aft-pd")
+LABELS = {"pd": "Fixed PD (Table 1)", "pso-pd": "PSO-PD", "aft-pd": "AFT-PD"}
+
+
+class ExperimentError(ValueError):
+    """An experiment was asked for an unknown controller or inconsistent inputs."""
+
+
+def default_trajectory(config: Config, scenario: Scenario | None = None) -> Any:
+    """The planned, timed trajectory of ``scenario`` (default: the built-in scenario).
+
+    The robot starts at the scenario's start pose; the trajectory first turns it
+    in place to the first segment.
+    """
+    from ..planning.astar import plan_path
+    from ..planning.trajectory import build_trajectory
+
+    scenario = default_scenario() if scenario is None else scenario
+    plan = plan_path(scenario, config=config)
+    return build_trajectory(plan.path, config, initial_heading=scenario.start.theta)
+
+
+def make_controller(name: str, config: Config, *, pso_gains: Any = None,
+                    adaptive_fusion: bool | None = None) -> Any:
+    """A fresh runtime high-level controller by name.
+
+    Parameters
+    ----------
+    name : {"pd", "pso-pd", "aft-pd"}
+    config : Config
+    pso_gains : optional
+        Required for ``"pso-pd"``: three (kp, kd) pairs (``PSOTuningResult.gains``).
+    adaptive_fusion : bool, optional
+        Override ``config.hlc.adaptive_fusion``.
+    """
+    from ..runtime.hlc import AFTPD, PSOPD, FixedPD
+
+    if name == "pd":
+        return FixedPD.from_config(config, adaptive_fusion=adaptive_fusion)
+    if name == "aft-pd":
+        return AFTPD.from_config(config, adaptive_fusion=adaptive_fusion)
+    if name == "pso-pd":
+        if pso_gains is None:
+            raise ExperimentError("pso-pd needs the PSO-tuned gains: run "
+                                  "wmr_design.experiments.pso_tuning.pso_tuning(config) first")
+        return PSOPD.from_config(config, gains=pso_gains, adaptive_fusion=adaptive_fusion)
+    raise ExperimentError(f"controller: expected one of {', '.join(CONTROLLERS)}, got {name!r}")

@@ -1,0 +1,285 @@
+"""The two-layer closed loop of Fig 5 in simulation.
+
+One simulation step is the T_s = 1 ms of the paper's HLC and LLC (section 3):
+
+1. the overhead camera captures a frame every ``1 / fps`` s; it reaches the HLC
+   ``latency`` s later and resets the pose estimate (:mod:`.sensors`);
+2. the high-level controller (a runtime class: ``FixedPD``, ``AFTPD`` or ``PSOPD``)
+   runs at its period on the *estimated* pose and the reference way-point
+   (``ReferenceSelector``, or a fixed reference for the step test) and returns
+   (v_D, omega_c); case C adds its perturbation to omega_c;
+3. the runtime ``LowLevelController`` (PI_left, PI_right, PI_offset, eq 24-26)
+   turns (v, omega) and the MCU's encoder speed estimates N_l, N_r into PWM;
+4. the robot dynamics (``wmr_design.models.robot``, compiled step, PWM held over
+   the step) advance the true state; the encoders count the new wheel angles and
+   odometry integrates the counts.
+
+The loop keeps per-step Python work small: plain floats, preallocated lists, the
+compiled ctypes step.  :func:`run_loop` is the engine; :func:`simulate` runs a
+path (Table 8, Fig 16), :func:`simulate_step` the in-place orientation step
+(Table 7), and the straight run of Table 6 calls :func:`run_loop` with a constant
+command and no HLC.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..config import Arena, Config
+from ..models.robot import RobotModel, robot_model
+from ..runtime.reference import Reference, ReferenceSelector
+from .disturbances import angular_perturbation, check_case, stream
+from .plant import Plant
+from .result import SimulationResult
+from .sensors import OverheadCamera, PoseEstimator, WheelEncoders
+
+__all__ = ["LoopRecord", "run_loop", "simulate", "simulate_step", "path_vertices",
+           "make_llc", "SimulationError"]
+
+_NAN = float("nan")
+
+
+class SimulationError(RuntimeError):
+    """A simulation could not run (inconsistent periods, a state that became NaN)."""
+
+
+@dataclass(frozen=True)
+class LoopRecord:
+    """Raw per-step series of :func:`run_loop` (numpy arrays of length ``n_steps``)."""
+
+    series: dict[str, np.ndarray]
+    gains: dict[str, np.ndarray]
+    final_state: np.ndarray
+
+
+_MODELS: dict[Config, RobotModel] = {}
+_PLANTS: dict[tuple[Config, bool], Plant] = {}
+
+
+def plant_for(config: Config, payload: bool = False) -> Plant:
+    """The compiled robot plant of ``config`` (case B: ``payload=True``), built once."""
+    key = (config, bool(payload))
+    if key not in _PLANTS:
+        if config not in _MODELS:
+            _MODELS[config] = robot_model(config)
+        model = _MODELS[config]
+        _PLANTS[key] = Plant(model.step, model.params(payload=payload))
+    return _PLANTS[key]
+
+
+def make_llc(config: Config, use_offset: bool | None = None) -> Any:
+    """The runtime ``LowLevelController`` of ``config`` (``use_offset`` overrides the config)."""
+    from ..runtime.llc import LowLevelController
+
+    return LowLevelController.from_config(config, use_offset=use_offset)
+
+
+def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
+             hlc: Any = None, reference: Any = None, command: tuple[float, float] = (0.0, 0.0),
+             llc: Any = None, payload: bool = False, perturbation: np.ndarray | None = None,
+             seed: int = 0, arena: Arena | None = None) -> LoopRecord:
+    """Run the closed loop for ``n_steps`` samples of T_s.
+
+    Parameters
+    ----------
+    config : Config
+    start : tuple of float
+        True initial pose ``(x, y, theta)``; the robot is at rest.
+    n_steps : int
+        Number of samples.
+    hlc : object, optional
+        High-level controller with ``step(pose, reference) -> Command(v, omega)``;
+        None runs the LLC on the constant ``command``.
+    reference : ReferenceSelector or Reference, optional
+        Where the reference comes from (required with ``hlc``).
+    command : tuple of float
+        ``(v, omega)`` sent to the LLC when there is no HLC.
+    llc : object, optional
+        The low-level controller (default :func:`make_llc`).
+    payload : bool
+        Case B: the model carries the payload.
+    perturbation : ndarray, optional
+        Added to omega_c at each sample (case C).
+    seed : int
+        Seed of the camera noise.
+    arena : Arena, optional
+        The floor the camera image spans (default: the paper's 3.0 m x 2.4 m).
+
+    Returns
+    -------
+    LoopRecord
+    """
+    dt = config.llc.sample_time
+    if abs(config.hlc.sample_time - dt) > 1e-12 * dt and config.hlc.sample_time < dt:
+        raise SimulationError(f"hlc.sample_time {config.hlc.sample_time:g} s is shorter than the "
+                              f"simulation step llc.sample_time {dt:g} s")
+    hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
+    if hlc is not None and reference is None:
+        raise SimulationError("an HLC needs a reference: pass a ReferenceSelector or a Reference")
+    plant = plant_for(config, payload)
+    llc = make_llc(config) if llc is None else llc
+    cam = OverheadCamera(config.camera, arena or Arena(), config.markings, stream(seed, "camera"), dt)
+    enc = WheelEncoders(config.encoder, dt)
+    est = PoseEstimator(config.geometry, enc.rad_per_count, cam.measure(*start))
+    captures = set(cam.capture_steps(n_steps).tolist())
+    latency = cam.latency_steps
+    pending: deque = deque()
+    selector = reference if isinstance(reference, ReferenceSelector) else None
+    fixed_ref = reference if selector is None else None
+    pert = [0.0] * n_steps if perturbation is None else np.asarray(perturbation, float).tolist()
+    if len(pert) < n_steps:
+        raise SimulationError(f"perturbation: expected {n_steps} samples, got {len(pert)}")
+
+    names = ("t", "x", "y", "theta", "x_hat", "y_hat", "theta_hat", "x_d", "y_d", "theta_d",
+             "omega_l", "omega_r", "n_l", "n_r", "pwm_l", "pwm_r", "v", "omega", "k")
+    rec = {name: [0.0] * n_steps for name in names}
+    r_t, r_x, r_y, r_th = rec["t"], rec["x"], rec["y"], rec["theta"]
+    r_xh, r_yh, r_thh = rec["x_hat"], rec["y_hat"], rec["theta_hat"]
+    r_xd, r_yd, r_thd = rec["x_d"], rec["y_d"], rec["theta_d"]
+    r_wl, r_wr, r_nl, r_nr = rec["omega_l"], rec["omega_r"], rec["n_l"], rec["n_r"]
+    r_pl, r_pr, r_v, r_w, r_k = rec["pwm_l"], rec["pwm_r"], rec["v"], rec["omega"], rec["k"]
+    gain_names = ("kp_x", "kp_y", "kp_theta", "kd_x", "kd_y", "kd_theta")
+    gain_rec = [[_NAN] * n_steps for _ in gain_names] if hlc is not None else []
+    g_px, g_py, g_pt, g_dx, g_dy, g_dt = gain_rec or ([None] * 6)
+
+    state = np.array([start[0], start[1], start[2], 0.0, 0.0, 0.0, 0.0])
+    x, y, th, wl, wr = start[0], start[1], start[2], 0.0, 0.0
+    n_l = n_r = 0.0
+    v_cmd, w_cmd = command
+    ref = fixed_ref if fixed_ref is not None else Reference(_NAN, _NAN, _NAN, 0.0, 0.0)
+    u = [0.0, 0.0]
+    k_fusion = _NAN
+    enc_step, est_update, llc_step = enc.step, est.update, llc.step
+    for k in range(n_steps):
+        if k in captures:
+            pending.append((k + latency, k, cam.measure(x, y, th)))
+            est.mark(k)
+        while pending and pending[0][0] <= k:
+            _, k_cap, meas = pending.popleft()
+            est.correct(k_cap, meas)
+        pose = (est.x, est.y, est.theta)
+        if hlc is not None and k % hlc_every == 0:
+            t = k * dt
+            if selector is not None:
+                ref = selector.select(pose, t)
+            cmd = hlc.step(pose, ref)
+            v_cmd, w_cmd = cmd.v, cmd.omega
+            last = hlc.last                       # HLCRecord: gains and k of this step
+            kp, kd = last.kp, last.kd
+            g_px[k], g_py[k], g_pt[k] = kp[0], kp[1], kp[2]
+            g_dx[k], g_dy[k], g_dt[k] = kd[0], kd[1], kd[2]
+            k_fusion = last.k
+        w_app = w_cmd + pert[k]
+        pl, pr = llc_step(v_cmd, w_app, n_l, n_r)
+        r_t[k] = k * dt
+        r_x[k], r_y[k], r_th[k] = x, y, th
+        r_xh[k], r_yh[k], r_thh[k] = pose
+        r_xd[k], r_yd[k], r_thd[k] = ref.x, ref.y, ref.theta
+        r_wl[k], r_wr[k], r_nl[k], r_nr[k] = wl, wr, n_l, n_r
+        r_pl[k], r_pr[k], r_v[k], r_w[k], r_k[k] = pl, pr, v_cmd, w_app, k_fusion
+        u[0], u[1] = pl, pr
+        state = plant(state, u)
+        x, y, th, wl, wr = state[0], state[1], state[2], state[3], state[4]
+        n_l, n_r, d_l, d_r = enc_step(wl, wr)
+        est_update(d_l, d_r)
+    if not np.all(np.isfinite(state)):
+        raise SimulationError("the simulated state became NaN or inf; check the gains and limits")
+    series = {name: np.asarray(values) for name, values in rec.items()}
+    series["theta"] = np.unwrap(series["theta"])
+    gains = {}
+    for name, values in zip(gain_names, gain_rec):
+        a = np.asarray(values)
+        # the HLC may run every few samples: hold its gains in between
+        idx = np.where(np.isfinite(a), np.arange(a.size), 0)
+        gains[name] = a[np.maximum.accumulate(idx)]
+    return LoopRecord(series=series, gains=gains, final_state=state)
+
+
+def path_vertices(trajectory: Any) -> np.ndarray:
+    """The poly-line behind a trajectory: its first and last way-points and the points
+    where its direction of travel changes (m x 2)."""
+    xy = np.stack([np.asarray(trajectory.x, float), np.asarray(trajectory.y, float)], axis=1)
+    keep = np.r_[True, np.any(np.abs(np.diff(xy, axis=0)) > 1e-12, axis=1)]
+    xy = xy[keep]
+    if xy.shape[0] < 3:
+        return xy
+    d = np.diff(xy, axis=0)
+    heading = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.abs(np.angle(np.exp(1j * np.diff(heading)))) > 1e-6
+    return np.vstack([xy[0], xy[1:-1][turn], xy[-1]])
+
+
+def simulate(config: Config, trajectory: Any, controller: Any, *, case: str = "A",
+             seed: int | None = None, start: tuple[float, float, float] | None = None,
+             duration: float | None = None, name: str | None = None,
+             arena: Arena | None = None) -> SimulationResult:
+    """Track ``trajectory`` with the high-level ``controller`` (Table 8, Fig 16, ``simulate``).
+
+    Parameters
+    ----------
+    config : Config
+    trajectory
+        Timed way-points (arrays ``t, x, y, theta, v, omega``), e.g. the planner's.
+    controller
+        A runtime high-level controller (``FixedPD``, ``AFTPD``, ``PSOPD``); it is
+        reset before the run.
+    case : {"A", "B", "C"}
+        Nominal, payload (model parameters), or angular-velocity perturbations.
+    seed : int, optional
+        Seed of the camera noise and the case C perturbations (default
+        ``config.disturbance.seed``).
+    start : tuple of float, optional
+        True initial pose (default: the first way-point).
+    duration : float, optional
+        Simulated time [s] (default: the trajectory's duration plus
+        ``config.sim.settle_time``).
+    name : str, optional
+        Controller name for the result (default: the class name).
+    arena : Arena, optional
+        The scenario's arena (the camera mapping spans it).
+    """
+    case = check_case(case)
+    seed = config.disturbance.seed if seed is None else int(seed)
+    dt = config.llc.sample_time
+    if start is None:
+        start = (float(trajectory.x[0]), float(trajectory.y[0]), float(trajectory.theta[0]))
+    if duration is None:
+        duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
+    n_steps = int(round(duration / dt)) + 1
+    hl = config.hlc
+    selector = ReferenceSelector(trajectory, hl.reference_mode, window=hl.reference_window,
+                                 min_speed=hl.reference_min_speed)
+    perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
+                    if case == "C" else None)
+    controller.reset()
+    rec = run_loop(config, start, n_steps, hlc=controller, reference=selector, payload=case == "B",
+                   perturbation=perturbation, seed=seed, arena=arena)
+    s = rec.series
+    return SimulationResult(**s, gains=rec.gains, path=path_vertices(trajectory),
+                            controller=name or type(controller).__name__, case=case, seed=seed,
+                            goal_tolerance=config.sim.goal_tolerance,
+                            path_tolerance=config.sim.path_tolerance)
+
+
+def simulate_step(config: Config, controller: Any, *, angle: float | None = None,
+                  duration: float | None = None, seed: int | None = None,
+                  start: tuple[float, float, float] = (1.5, 1.2, 0.0)) -> LoopRecord:
+    """Table 7: a step of ``angle`` rad on the orientation loop, the robot turning in place.
+
+    The reference is the start position with heading ``theta_0 + angle`` and
+    v_D = omega_D = 0, held for ``duration`` s; the robot starts at rest.  Returns
+    the raw :class:`LoopRecord` (its ``series["theta"]`` is unwrapped).
+    """
+    seed = config.disturbance.seed if seed is None else int(seed)
+    angle = config.sim.step_angle if angle is None else float(angle)
+    duration = config.sim.step_duration if duration is None else float(duration)
+    n_steps = int(round(duration / config.llc.sample_time)) + 1
+    target = math.remainder(start[2] + angle, 2.0 * math.pi)
+    controller.reset()
+    return run_loop(config, start, n_steps, hlc=controller,
+                    reference=Reference(start[0], start[1], target, 0.0, 0.0), seed=seed)
