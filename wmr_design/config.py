@@ -53,6 +53,7 @@ __all__ = [
     "PlanningSettings",
     "TrajectorySettings",
     "LinkSettings",
+    "DeploySettings",
     "DisturbanceSettings",
     "SimulationSettings",
     "Config",
@@ -683,6 +684,56 @@ class LinkSettings(_Checked):
 
 
 @dataclass(frozen=True)
+class DeploySettings(_Checked):
+    """The robot-PC loop of ``wmr-design deploy`` (paper silent; assumed values).
+
+    Attributes
+    ----------
+    camera : str
+        Camera source: a device index ("0"), a video file or a URL
+        (``http://.../stream.mjpg``, ``rtsp://...``); ``--camera`` overrides it.
+    controller : str
+        High-level controller when no ``--controller`` file is given: "aftpd"
+        (the paper's proposal), "fixed" (Table 1 PD) or "psopd" (Table 1 gains as
+        PSO's start; tune offline and pass the file for real PSO gains).
+    run_root : str
+        Folder under which each run gets its own time-stamped folder.
+    lost_marker_timeout : float
+        Stop when the camera has not seen the robot for this long [s]; 1.0 s
+        (30 frames at 30 fps) tolerates a hand passing over the marker.
+    goal_tolerance : float
+        The goal is reached when the estimated position is this close to it
+        and the reference is at the last way-point [m].
+    time_margin : float
+        Stop (timeout) when the run lasts this much longer than the trajectory [s].
+    camera_timeout : float
+        The first frame must arrive within this time [s].
+    max_line_share : float
+        Refuse a configuration whose DRIVE or TELEMETRY traffic needs more than
+        this share of the serial line (8N1) [-].
+    hlc_budget_share : float
+        Refuse a configuration whose measured median HLC step takes more than this
+        share of ``hlc.sample_time`` (the rest is for telemetry, vision and I/O) [-].
+    """
+
+    camera: str = "0"
+    controller: str = "aftpd"
+    run_root: str = "runs"
+    lost_marker_timeout: float = _num(1.0, "[s]", gt=0)
+    goal_tolerance: float = _num(0.05, "[m]", gt=0)
+    time_margin: float = _num(20.0, "[s]", ge=0)
+    camera_timeout: float = _num(10.0, "[s]", gt=0)
+    max_line_share: float = _num(0.8, "share of the line", gt=0, le=1)
+    hlc_budget_share: float = _num(0.5, "share of the HLC period", gt=0, le=1)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.controller not in ("aftpd", "fixed", "psopd"):
+            raise ConfigError(f"controller: expected 'aftpd', 'fixed' or 'psopd', "
+                              f"got {self.controller!r}")
+
+
+@dataclass(frozen=True)
 class DisturbanceSettings(_Checked):
     """The paper's test cases (section 4).
 
@@ -762,6 +813,7 @@ class Config:
     planning: PlanningSettings = field(default_factory=PlanningSettings)
     trajectory: TrajectorySettings = field(default_factory=TrajectorySettings)
     link: LinkSettings = field(default_factory=LinkSettings)
+    deploy: DeploySettings = field(default_factory=DeploySettings)
     disturbance: DisturbanceSettings = field(default_factory=DisturbanceSettings)
     sim: SimulationSettings = field(default_factory=SimulationSettings)
 
