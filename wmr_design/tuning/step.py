@@ -164,7 +164,8 @@ def step_metrics(sys: control.LTI, *, setpoint: float | None = None, t_final: fl
         reference is the unit step).
     t_final : float, optional
         Simulation length [s]; by default python-control's choice, extended to
-        at least the settling time plus ``window``.
+        at least the settling time plus ``window``.  A continuous system is
+        sampled at 10 001 points.
     settling_threshold, window : float
         As in :func:`response_metrics`.
     """
@@ -177,6 +178,8 @@ def step_metrics(sys: control.LTI, *, setpoint: float | None = None, t_final: fl
         t_auto = control.step_response(sys).time[-1]
         settle = info["SettlingTime"] if np.isfinite(info["SettlingTime"]) else t_auto
         t_final = max(t_auto, settle + window)
-    resp = control.step_response(sys, timepts=t_final)
+    # a continuous system is sampled at 10 001 points, a discrete one at its own samples
+    resp = control.step_response(sys, timepts=t_final,
+                                 timepts_num=None if sys.isdtime(strict=True) else 10001)
     return response_metrics(resp.time, np.squeeze(resp.outputs), target,
                             settling_threshold=settling_threshold, window=window)
