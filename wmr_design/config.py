@@ -714,6 +714,9 @@ class DeploySettings(_Checked):
     hlc_budget_share : float
         Refuse a configuration whose measured median HLC step takes more than this
         share of ``hlc.sample_time`` (the rest is for telemetry, vision and I/O) [-].
+    arena_width, arena_height : float
+        The floor rectangle the camera image spans (default mapping, DESIGN.md)
+        and the planner's walls [m]; the paper's 3.0 m x 2.4 m (paper 2.1).
     """
 
     camera: str = "0"
@@ -725,6 +728,8 @@ class DeploySettings(_Checked):
     camera_timeout: float = _num(10.0, "[s]", gt=0)
     max_line_share: float = _num(0.8, "share of the line", gt=0, le=1)
     hlc_budget_share: float = _num(0.5, "share of the HLC period", gt=0, le=1)
+    arena_width: float = _num(3.0, "[m], paper 2.1", gt=0)
+    arena_height: float = _num(2.4, "[m], paper 2.1", gt=0)
 
     def __post_init__(self) -> None:
         super().__post_init__()
