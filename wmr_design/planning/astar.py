@@ -109,7 +109,7 @@ class Plan:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_title("Visibility graph" if graph and not path else "Shortest path (A*)")
-        ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=4, fontsize=7)
         return ax
 
 

@@ -35,7 +35,9 @@ def read_image(path: str) -> Any:
 
     from .detect import ImageError
 
-    image = cv2.imread(path, cv2.IMREAD_COLOR)
+    from pathlib import Path
+
+    image = cv2.imread(path, cv2.IMREAD_COLOR) if Path(path).is_file() else None
     if image is None:
         raise ImageError(f"{path}: cannot read the image (missing file or not PNG/JPEG/...)")
     return image

@@ -300,6 +300,7 @@ def _grow_half_pixel(poly: np.ndarray) -> np.ndarray:
     grown = shapely.Polygon(poly).buffer(0.5, join_style="mitre", mitre_limit=2.0)
     if grown.geom_type != "Polygon" or grown.is_empty:
         return poly
+    grown = grown.simplify(0.1)  # drop the near-duplicate vertices of bevelled corners
     return np.asarray(grown.exterior.coords)[:-1]
 
 

@@ -9,7 +9,7 @@ detector must not take it for an obstacle (paper 2.2).
 
 Geometry goes through a :class:`~wmr_design.vision.calibration.Calibration`, so a
 homography makes the discs ellipses exactly as a tilted camera would.  Shapes are drawn
-anti-aliased with sub-pixel vertices.
+anti-aliased by pixel coverage (4 x 4 supersampling), with sub-pixel vertices.
 
 :class:`SceneRenderer` draws the static background once (floor, texture, obstacles,
 light, blur); :meth:`SceneRenderer.render` then only composites the robot, blurring just
@@ -44,6 +44,7 @@ GREEN_BGR = (60, 185, 50)
 
 _SHIFT = 4                      # sub-pixel bits of the cv2 drawing functions
 _SCALE = float(1 << _SHIFT)
+_SUPER = 4                      # supersampling factor of the anti-aliasing
 _CIRCLE = np.exp(1j * np.linspace(0.0, 2 * np.pi, 64, endpoint=False))
 
 
@@ -136,7 +137,7 @@ class SceneRenderer:
             pts = self.calibration.world_to_pixel(np.asarray(obstacle.points, dtype=float))
             self._fill(img, pts, OBSTACLE_BGR[k % len(OBSTACLE_BGR)])
         img *= self._light[..., None]
-        return np.clip(img, 0, 255).astype(np.uint8)
+        return np.clip(img + 0.5, 0, 255).astype(np.uint8)
 
     def _blurred(self, img: np.ndarray) -> np.ndarray:
         if self.blur <= 0:
@@ -145,8 +146,28 @@ class SceneRenderer:
 
     @staticmethod
     def _fill(img: np.ndarray, pts: np.ndarray, colour: Any) -> None:
-        poly = np.round(np.asarray(pts) * _SCALE).astype(np.int32).reshape(-1, 1, 2)
-        cv2.fillPoly(img, [poly], colour, lineType=cv2.LINE_AA, shift=_SHIFT)
+        """Paint polygon ``pts`` [px] onto float image ``img``, anti-aliased by coverage.
+
+        The polygon is rasterised at ``_SUPER`` times the resolution over its bounding
+        box and area-averaged back, so an edge pixel takes the colour in proportion to
+        the fraction of it the polygon covers (``cv2.LINE_AA`` instead draws shapes
+        about half a pixel too large, which would bias the markers' areas).
+        """
+        h, w = img.shape[:2]
+        pts = np.asarray(pts, dtype=float)
+        u0, v0 = np.maximum(np.floor(pts.min(axis=0)).astype(int), 0)
+        u1, v1 = np.minimum(np.ceil(pts.max(axis=0)).astype(int) + 1, [w, h])
+        if u0 >= u1 or v0 >= v1:
+            return
+        f = _SUPER
+        canvas = np.zeros(((v1 - v0) * f, (u1 - u0) * f), np.uint8)
+        big = (pts - [u0, v0] + 0.5) * f - 0.5
+        cv2.fillPoly(canvas, [np.round(big * _SCALE).astype(np.int32).reshape(-1, 1, 2)], 255,
+                     lineType=cv2.LINE_8, shift=_SHIFT)
+        cover = cv2.resize(canvas, (u1 - u0, v1 - v0), interpolation=cv2.INTER_AREA)
+        cover = cover.astype(np.float32)[..., None] / 255.0
+        roi = img[v0:v1, u0:u1]
+        roi += cover * (np.asarray(colour, np.float32) - roi)
 
     @property
     def background(self) -> np.ndarray:
@@ -211,12 +232,12 @@ class SceneRenderer:
             return  # the robot is outside the frame
         # composite on the raw (unblurred) background with a margin, blur, paste the inside
         mu0, mv0, mu1, mv1 = max(iu0 - pad, 0), max(iv0 - pad, 0), min(iu1 + pad, w), min(iv1 + pad, h)
-        patch = self._raw[mv0:mv1, mu0:mu1].copy()
+        patch = self._raw[mv0:mv1, mu0:mu1].astype(np.float32)
         cu, cv = self.calibration.world_to_pixel([pose[0], pose[1]])
         light = float(self._light[int(np.clip(cv, 0, h - 1)), int(np.clip(cu, 0, w - 1))])
         for pts, colour in discs:
             self._fill(patch, pts - [mu0, mv0], tuple(min(255.0, c * light) for c in colour))
-        patch = self._blurred(patch)
+        patch = self._blurred(np.clip(patch + 0.5, 0, 255).astype(np.uint8))
         frame[iv0:iv1, iu0:iu1] = patch[iv0 - mv0:iv1 - mv0, iu0 - mu0:iu1 - mu0]
 
 
