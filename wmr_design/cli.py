@@ -19,6 +19,7 @@ from .config import Config, ConfigError, load_config, to_toml_string
 #: Modules that add sub-commands (each has ``register(subparsers)``).
 COMMAND_MODULES: tuple[str, ...] = (
     "wmr_design.tuning.commands",
+    "wmr_design.reports.commands",
     "wmr_design.virtual.commands",
     "wmr_design.vision.commands",
     "wmr_design.planning.commands",
