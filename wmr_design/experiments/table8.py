@@ -83,8 +83,9 @@ class Table8Result:
 
 def table8(config: Config | None = None, *, pso_gains: Any, seed: int | None = None,
            trajectory: Any = None, controllers: tuple[str, ...] = ("pso-pd", "aft-pd", "pd"),
-           cases: tuple[str, ...] = CASES) -> Table8Result:
-    """Run Table 8: every controller on every case, identical trajectory and seed."""
+           cases: tuple[str, ...] = CASES, duration: float | None = None) -> Table8Result:
+    """Run Table 8: every controller on every case, identical trajectory and seed
+    (``duration`` shortens every run, e.g. for a quick report)."""
     config = Config() if config is None else config
     seed = config.disturbance.seed if seed is None else int(seed)
     trajectory = default_trajectory(config) if trajectory is None else trajectory
@@ -93,5 +94,6 @@ def table8(config: Config | None = None, *, pso_gains: Any, seed: int | None = N
         for case in cases:
             runs[(ctrl, case)] = simulate(config, trajectory,
                                           make_controller(ctrl, config, pso_gains=pso_gains),
-                                          case=case, seed=seed, name=LABELS[ctrl])
+                                          case=case, seed=seed, name=LABELS[ctrl],
+                                          duration=duration)
     return Table8Result(runs=runs, seed=seed)

@@ -42,6 +42,11 @@ __all__ = ["SECTION_MODULES", "Table", "Section", "ReportContext", "ReportResult
 SECTION_MODULES: tuple[str, ...] = (
     "wmr_design.reports.sections.ziegler_nichols",
     "wmr_design.reports.sections.motor_steps",
+    "wmr_design.reports.sections.llc_offset",
+    "wmr_design.reports.sections.fusion_fig16",
+    "wmr_design.reports.sections.pso_convergence",
+    "wmr_design.reports.sections.step_table7",
+    "wmr_design.reports.sections.tracking_table8",
 )
 
 

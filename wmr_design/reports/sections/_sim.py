@@ -1,0 +1,44 @@
+"""Shared, cached runs of the simulation sections (the PSO gains feed Tables 7 and 8)."""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import lru_cache
+from typing import Any
+
+from ...config import Config, PSOSettings
+
+#: How the simulated numbers are obtained (one line under each table).
+HOW = ("Ours: closed-loop simulation at T_s = 1 ms of the CasADi robot model (two TT gear "
+       "motors, chassis, RK4 with 10 sub-steps), the runtime LLC (Table 5 PIs) and HLC classes, "
+       "an overhead camera at {fps:g} fps with {lat:g} ms latency, {noise:g} px centroid noise and "
+       "whole-pixel quantisation of the 640 x 480 mapping, {cpr} count/rev encoders with a "
+       "{win:g} ms moving-window speed estimate and odometry between frames; seed {seed}.")
+
+
+def how(config: Config, seed: int) -> str:
+    """The HOW line filled in from ``config``."""
+    c, e = config.camera, config.encoder
+    return HOW.format(fps=c.fps, lat=c.latency * 1e3, noise=c.centroid_noise_px,
+                      cpr=e.counts_per_wheel_rev, win=e.speed_window * 1e3, seed=seed)
+
+
+def quick_pso(settings: PSOSettings) -> PSOSettings:
+    """The reduced swarm of ``report --quick`` (8 particles x 6 iterations)."""
+    return dataclasses.replace(settings, n_particles=8, n_iterations=6)
+
+
+@lru_cache(maxsize=4)
+def pso(config: Config, seed: int, quick: bool) -> Any:
+    """The PSO tuning result (cached: Tables 7 and 8 use its gains)."""
+    from ...experiments.pso_tuning import pso_tuning
+
+    return pso_tuning(config, seed=seed, settings=quick_pso(config.pso) if quick else None)
+
+
+@lru_cache(maxsize=4)
+def trajectory(config: Config, scenario: Any) -> Any:
+    """The planned default trajectory."""
+    from ...experiments.scenario import default_trajectory
+
+    return default_trajectory(config, scenario)

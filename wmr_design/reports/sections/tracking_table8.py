@@ -1,0 +1,48 @@
+"""Report section: Table 8 and Figs 19-22 (default path, cases A, B, C)."""
+
+from __future__ import annotations
+
+from ..build import ReportContext, Section, Table
+from ._sim import how, pso, trajectory
+
+TITLE = "Table 8 and Figs 19-22: path tracking, cases A, B, C"
+
+
+def build(ctx: ReportContext) -> Section:
+    from ...experiments.scenario import LABELS
+    from ...experiments.table8 import PAPER_TABLE8, table8
+
+    cfg = ctx.config
+    traj = trajectory(cfg, ctx.scenario)
+    res = table8(cfg, pso_gains=pso(cfg, ctx.seed, ctx.quick).gains, seed=ctx.seed,
+                 trajectory=traj, **({"duration": 8.0} if ctx.quick else {}))
+    rows = []
+    for (ctrl, case), r in res.runs.items():
+        m = r.metrics
+        paper = PAPER_TABLE8.get((ctrl, case))
+        pv = [v for pair in paper for v in pair] if paper else ["-"] * 6
+        rows.append([LABELS[ctrl], case, m.e_x.ame, m.e_x.rmse, m.e_y.ame, m.e_y.rmse,
+                     m.e_theta.ame, m.e_theta.rmse, *pv, m.reached_goal])
+    header = ["Controller", "Case", "e_x AME (m)", "e_x RMSE", "e_y AME (m)", "e_y RMSE",
+              "e_theta AME (rad)", "e_theta RMSE", "paper e_x AME", "paper e_x RMSE",
+              "paper e_y AME", "paper e_y RMSE", "paper e_theta AME", "paper e_theta RMSE",
+              "reached goal"]
+    aft = [res.runs[("aft-pd", c)].metrics.e_y.rmse for c in "ABC" if ("aft-pd", c) in res.runs]
+    pso_ = [res.runs[("pso-pd", c)].metrics.e_y.rmse for c in "ABC" if ("pso-pd", c) in res.runs]
+    agree = all(a < p for a, p in zip(aft, pso_))
+    text = (f"The planned default path ({len(traj.path)} vertices, {traj.duration:.1f} s timing "
+            "law, turning in place at the vertices), every controller with the identical "
+            "trajectory, start, seed, camera-noise stream and case C perturbation sequence "
+            f"(uniform in +-{cfg.disturbance.perturbation_bound:g} rad/s, held "
+            f"{cfg.disturbance.perturbation_hold:g} s); case B carries "
+            f"{cfg.chassis.payload_mass:g} kg in the model.  Errors are eq 5 of the true pose "
+            "against the selected way-point: e_x is along the robot's heading and e_y across it "
+            "(the paper calls them lateral and longitudinal).  " + how(cfg, ctx.seed) + "\n\n"
+            + ("AFT-PD has the smaller e_y RMSE than PSO-PD in every case, as in the paper."
+               if agree else
+               "**Our result disagrees with the paper:** AFT-PD does not beat PSO-PD in every "
+               "case here (see the table).")
+            + "  Our errors are far larger than the paper's because the low-level wheel loops "
+              "limit-cycle in our model (see the Table 6 section), so the robot does not follow "
+              "the timing law closely.")
+    return Section(markdown=text, tables={"table8": Table(header, rows)}, figures=res.plot())
