@@ -109,19 +109,22 @@ def _visible_pairs(nodes: np.ndarray, edges: np.ndarray, ring_next: np.ndarray, 
     free = np.ones(len(i), bool)
     if union.is_empty:
         return free
-    # 1. leaving an end point straight into an obstacle (probe 1e3 tol along the segment)
-    step = np.minimum(1e3 * tol, 0.25 * length) / np.maximum(length, 1e-300)
-    ends = np.concatenate([p + step[:, None] * d, q - step[:, None] * d])
-    inside = shapely.contains_xy(union, ends[:, 0], ends[:, 1]).reshape(2, -1).any(axis=0)
+    # 0. the obstacles' own edges are free: the grown polygons have disjoint interiors, so
+    #    their sides are boundary (a midpoint test would be at the mercy of rounding)
     n_v = len(ring_next)
     ring_edge = np.zeros(len(i), bool)
     vi = i < n_v
     ring_edge[vi] = ring_next[i[vi]] == j[vi]
     vj = j < n_v
     ring_edge[vj] |= ring_next[j[vj]] == i[vj]
-    free[inside & ~ring_edge] = False
+    # 1. leaving an end point straight into an obstacle (probe 1e3 tol along the segment)
+    step = np.minimum(1e3 * tol, 0.25 * length) / np.maximum(length, 1e-300)
+    ends = np.concatenate([p + step[:, None] * d, q - step[:, None] * d])
+    inside = shapely.contains_xy(union, ends[:, 0], ends[:, 1]).reshape(2, -1).any(axis=0)
+    inside &= ~ring_edge
+    free[inside] = False
     # 2. proper crossings and grazed vertices, on the STRtree's bounding-box candidates
-    rest = np.flatnonzero(free)
+    rest = np.flatnonzero(free & ~ring_edge)
     tree = shapely.STRtree(shapely.linestrings(edges))
     hit, edge_idx = tree.query(shapely.linestrings(np.stack([p[rest], q[rest]], axis=1)))
     if len(hit):
@@ -143,7 +146,7 @@ def _visible_pairs(nodes: np.ndarray, edges: np.ndarray, ring_next: np.ndarray, 
         grazing = (np.abs(c1) <= t1) & (along > t1) & (along < ld * ld - t1)
         free[seg[crossing | grazing]] = False
     # 3. wholly inside an obstacle: the midpoint decides
-    rest = np.flatnonzero(free)
+    rest = np.flatnonzero(free & ~ring_edge)
     mid = 0.5 * (p[rest] + q[rest])
     free[rest[shapely.contains_xy(union, mid[:, 0], mid[:, 1])]] = False
     return free
