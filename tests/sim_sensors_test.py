@@ -68,7 +68,7 @@ def test_camera_frame_schedule():
 
 
 def test_encoder_counts_and_window_speed():
-    enc = WheelEncoders(EncoderSettings(), DT)
+    enc = WheelEncoders(EncoderSettings(speed_window=0.02), DT)
     cpr = 2304
     for n in range(1, 201):
         n_l, n_r, _, _ = enc.step(1.8, -0.9)

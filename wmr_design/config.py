@@ -537,10 +537,16 @@ class EncoderSettings(_Checked):
         motor shaft, x4 decoding, x48 gearbox: 2304.
     speed_window : float
         The MCU estimates N_l, N_r as counts over this moving window [s].
+        2 ms (two LLC samples).  The window's lag sits inside the wheel PI loops:
+        with the Table 5 gains (rad/s -> PWM counts) the simulated wheel loops are
+        stable for windows up to 3 ms and limit-cycle from 4 ms on (20 ms gives
+        +-2 rad/s oscillations; measured with ``wmr_design.sim.closed_loop.run_loop``,
+        straight run at 1.8 rad/s, PI_offset off); 2 ms keeps a margin.  Its
+        resolution is one count per window, 1.36 rad/s.
     """
 
     counts_per_wheel_rev: int = _int(2304, "counts per wheel revolution", ge=1)
-    speed_window: float = _num(0.02, "[s]", gt=0)
+    speed_window: float = _num(0.002, "[s]", gt=0)
 
 
 @dataclass(frozen=True)
