@@ -21,6 +21,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "wmr_design.tuning.commands",
     "wmr_design.reports.commands",
     "wmr_design.virtual.commands",
+    "wmr_design.deploy.commands",
     "wmr_design.vision.commands",
     "wmr_design.planning.commands",
 )

@@ -1,0 +1,57 @@
+"""``wmr-design deploy``: run the visual-servoing loop on the robot PC."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+__all__ = ["register", "parse_goal"]
+
+
+def parse_goal(text: str) -> tuple[float, float]:
+    """``"X,Y"`` -> (x, y) [m]."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres (e.g. 2.7,2.1), got {text!r}") \
+            from None
+    return x, y
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``deploy`` sub-command."""
+    p = subparsers.add_parser(
+        "deploy", help="drive the robot to a goal with the overhead camera (robot PC)",
+        description="Open the serial port and the camera, detect the scene, plan, build the "
+                    "trajectory, check the timing budget, then run the high-level controller "
+                    "until the goal. Writes a run folder (printed first). Exit codes: 0 goal "
+                    "reached (or --duration elapsed), 3 robot marker lost, 4 serial link failed, "
+                    "5 timeout, 6 camera ended, 130 interrupted; 1/2 when it cannot start.")
+    p.add_argument("--config", metavar="FILE", required=True, help="robot TOML (hardware/robot.toml)")
+    p.add_argument("--port", help="serial port or pyserial URL (overrides [link] port)")
+    p.add_argument("--camera", metavar="SOURCE",
+                   help="device index, video file or URL (overrides [deploy] camera)")
+    p.add_argument("--controller", metavar="FILE", help="high-level controller file "
+                   "(default: [deploy] controller from the configuration)")
+    p.add_argument("--goal", type=parse_goal, required=True, metavar="X,Y", help="goal [m]")
+    p.add_argument("--runs", metavar="DIR", help="run folder root (overrides [deploy] run_root)")
+    p.add_argument("--duration", type=float, metavar="S", help="stop after S seconds")
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from ..config import load_config
+    from .loop import deploy
+
+    config = load_config(args.config)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM stops like Ctrl-C
+    result = deploy(config, args.goal, port=args.port, camera=args.camera,
+                    controller=args.controller, run_root=args.runs, max_duration=args.duration,
+                    out=lambda line: print(line, flush=True))
+    stream = sys.stdout if result.exit_code == 0 else sys.stderr
+    print(f"wmr-design deploy: {result.reason}", file=stream, flush=True)
+    print(f"run folder: {result.run_dir}", flush=True)
+    return result.exit_code
