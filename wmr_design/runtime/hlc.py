@@ -80,8 +80,10 @@ def _gain_pairs(gains) -> tuple[tuple[float, float], ...]:
         pairs = [(g.kp, g.kd) for g in items]
     elif len(items) == 6 and not hasattr(items[0], "__len__"):
         pairs = [(items[0], items[1]), (items[2], items[3]), (items[4], items[5])]
-    else:
+    elif all(hasattr(p, "__len__") for p in items):
         pairs = [tuple(p) for p in items]
+    else:
+        pairs = []
     if len(pairs) != 3 or any(len(p) != 2 for p in pairs):
         raise ControllerError(f"gains: expected 3 (kp, kd) pairs (x, y, theta) or 6 numbers, "
                               f"got {gains!r}")

@@ -51,9 +51,11 @@ Centres ordered and bounded
 The recursion keeps the unconstrained estimate (so the batch identity holds);
 the tuner uses its projection (:func:`project_centers`): clip to
 [center_low, center_high], then S <= M <= B by a running maximum.  The
-covariance is bounded: when lambda < 1 and a direction is not excited, P grows
-like lambda^-n, so its trace is capped at its initial value (never active when
-lambda = 1, where P only shrinks).
+covariance is bounded: when lambda < 1 and a direction is not excited (a set
+that does not fire), its variance grows like lambda^-n, so every variance is
+capped at the largest initial one by the diagonal congruence D P D,
+D = diag(min(1, sqrt(cap / P_ii))), which keeps P positive definite and leaves
+the excited directions alone (never active when lambda = 1: P only shrinks).
 """
 
 from __future__ import annotations
@@ -144,14 +146,15 @@ class RecursiveLeastSquares:
         lambda in (0, 1].
     covariance : float or (3, 3) array_like
         P_0 (a scalar means P_0 = covariance * identity).
-    max_trace : float, optional
-        Cap on trace(P) (default: trace(P_0)); P is scaled down when it exceeds it.
+    max_variance : float, optional
+        Cap on each diagonal element of P (default: the largest of P_0's); see
+        the module docstring.
     """
 
-    __slots__ = ("theta", "forgetting", "max_trace", "_theta0", "_p0", "_p")
+    __slots__ = ("theta", "forgetting", "max_variance", "_theta0", "_p0", "_p")
 
     def __init__(self, theta0, forgetting: float = 1.0, covariance=100.0,
-                 max_trace: float | None = None) -> None:
+                 max_variance: float | None = None) -> None:
         theta0 = [float(t) for t in theta0]
         if len(theta0) != 3:
             raise LeastSquaresError(f"theta0: expected 3 numbers, got {len(theta0)}")
@@ -165,7 +168,8 @@ class RecursiveLeastSquares:
         self._theta0 = theta0
         self._p0 = tuple(float(p0[r, c]) for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
         self.forgetting = float(forgetting)
-        self.max_trace = float(np.trace(p0)) if max_trace is None else float(max_trace)
+        self.max_variance = (float(np.max(np.diag(p0))) if max_variance is None
+                             else float(max_variance))
         self.reset()
 
     @classmethod
@@ -183,7 +187,7 @@ class RecursiveLeastSquares:
                                     "parameters")
         theta = batch_least_squares(phi, target, forgetting=forgetting)
         p = np.linalg.inv(info)
-        return cls(theta, forgetting, (p + p.T) / 2.0, max_trace=math.inf)
+        return cls(theta, forgetting, (p + p.T) / 2.0, max_variance=math.inf)
 
     def reset(self) -> None:
         """Back to theta0 and P0."""
@@ -228,15 +232,19 @@ class RecursiveLeastSquares:
             p11 = (p11 - g1 * g1 * inv) * il
             p12 = (p12 - g1 * g2 * inv) * il
             p22 = (p22 - g2 * g2 * inv) * il
-            tr = p00 + p11 + p22
-            if tr > self.max_trace:
-                c = self.max_trace / tr
-                p00 *= c
-                p01 *= c
-                p02 *= c
-                p11 *= c
-                p12 *= c
-                p22 *= c
+            cap = self.max_variance
+            if p00 > cap or p11 > cap or p22 > cap:
+                # congruence D P D with D = diag(min(1, sqrt(cap / p_ii))): P stays
+                # positive definite, every variance <= cap, excited directions untouched
+                s0 = math.sqrt(cap / p00) if p00 > cap else 1.0
+                s1 = math.sqrt(cap / p11) if p11 > cap else 1.0
+                s2 = math.sqrt(cap / p22) if p22 > cap else 1.0
+                p00 *= s0 * s0
+                p01 *= s0 * s1
+                p02 *= s0 * s2
+                p11 *= s1 * s1
+                p12 *= s1 * s2
+                p22 *= s2 * s2
         else:
             p00 -= g0 * g0 * inv
             p01 -= g0 * g1 * inv

@@ -10,14 +10,19 @@ saturated to [-limit, limit] (the PWM range for the wheel loops).
 Anti-windup (the paper is silent): *conditional integration* (clamping).  The
 sample's error is added to the integral unless the output with it would be
 saturated **and** the error pushes further into that saturation; then the
-integral is frozen.  Chosen because it needs no extra tuning constant (unlike
-back-calculation's tracking gain), costs one comparison on the 8-bit MCU, and
-keeps the integral bounded, |k_I I| <= limit + k_p |e|, whatever the error history.
+integral moves at most up to the value that puts the output exactly on the
+limit, and never backwards (a frozen integral when the P part alone saturates).
+Integrating only to the boundary matters with a large k_I T_s (PI_offset of
+Table 5 has k_I T_s = 41.5): a whole step would always overshoot the limit and a
+plain freeze would then lock the integral away from its equilibrium.  Chosen
+over back-calculation because it needs no extra tuning constant (the tracking
+gain), costs a comparison and a division on the 8-bit MCU, and keeps the
+integral bounded, |k_I I| <= limit + k_p |e|, whatever the error history.
 
 Examples
 --------
 >>> pi = PI(kp=1.0, ki=10.0, dt=0.1, limit=2.0)
->>> [round(pi.step(1.0), 12) for _ in range(3)]    # 1+1, then saturated, integral frozen
+>>> [round(pi.step(1.0), 12) for _ in range(3)]    # 1+1, then on the limit, integral held
 [2.0, 2.0, 2.0]
 >>> round(pi.integral, 12)
 0.1
@@ -76,20 +81,24 @@ class PI:
     def step(self, e: float) -> float:
         """One sample of eq 24: return the saturated u(n)."""
         lim = self.limit
-        trial = self.integral + e * self.dt
-        u = self.kp * e + self.ki * trial
-        if u > lim:
-            if e <= 0.0:
-                self.integral = trial
-            u = self.kp * e + self.ki * self.integral
-        elif u < -lim:
-            if e >= 0.0:
-                self.integral = trial
-            u = self.kp * e + self.ki * self.integral
+        ki = self.ki
+        kpe = self.kp * e
+        integral = self.integral
+        trial = integral + e * self.dt
+        u = kpe + ki * trial
+        if u > lim and e > 0.0:
+            # integrate only up to the integral that puts u on the limit, never down
+            if ki > 0.0:
+                bound = (lim - kpe) / ki
+                integral = bound if bound > integral else integral
+        elif u < -lim and e < 0.0:
+            if ki > 0.0:
+                bound = (-lim - kpe) / ki
+                integral = bound if bound < integral else integral
         else:
-            self.integral = trial
-            self.saturated = False
-            return u
+            integral = trial
+        self.integral = integral
+        u = kpe + ki * integral
         if u > lim:
             self.saturated = True
             return lim
