@@ -102,3 +102,28 @@ def test_eq5_vectorised_matches_pointwise() -> None:
 def test_bad_shape() -> None:
     with pytest.raises(ValueError, match="q_r: expected 3"):
         kin.tracking_error([1.0, 2.0], [0.0, 0.0, 0.0])
+
+
+pose = st.tuples(st.floats(-5, 5), st.floats(-5, 5), st.floats(-20, 20))
+
+
+@given(pose, pose)
+def test_runtime_tracking_error_matches_casadi_model(q_r: tuple, q_d: tuple) -> None:
+    """DESIGN.md: the plain-Python runtime kinematics agree with the CasADi model."""
+    from wmr_design.runtime.tracking import tracking_error as runtime_error
+
+    ours = kin.tracking_error(q_r, q_d)
+    theirs = runtime_error(q_r, q_d)
+    np.testing.assert_allclose(ours[:2], theirs[:2], atol=1e-12)
+    assert abs(float(kin.wrap_angle(ours[2] - theirs[2]))) < 1e-9
+
+
+def test_doctests() -> None:
+    import doctest
+
+    from wmr_design.models import linearize, motor, robot
+    from wmr_design.tuning import step, ziegler_nichols
+
+    for mod in (kin, motor, robot, linearize, step, ziegler_nichols):
+        result = doctest.testmod(mod)
+        assert result.failed == 0, mod.__name__

@@ -77,7 +77,11 @@ def test_failure_leaves_previous_report(tmp_path: Path, sections: tuple[str, str
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fake_sections", "out"]
 
 
-def test_real_report_via_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_real_report_via_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                             monkeypatch: pytest.MonkeyPatch) -> None:
+    # this sections only (the others have their own tests; all of them take ~15 s)
+    monkeypatch.setattr(rb, "SECTION_MODULES", ("wmr_design.reports.sections.ziegler_nichols",
+                                                "wmr_design.reports.sections.motor_steps"))
     out = tmp_path / "reports"
     assert cli.main(["report", "--out", str(out), "--quick", "--no-progress"]) == 0
     assert "wrote" in capsys.readouterr().out

@@ -17,8 +17,8 @@ hash of the generated C code, so a changed model is recompiled and an
 unchanged one is loaded at once.  Without a working compiler both fall back to
 the plain Function and say so with a :class:`RuntimeWarning`.
 
-The benchmark ``benchmarks`` test ``tests/robot_model_test.py::test_benchmark_*``
-measures the three paths.
+The benchmarks ``tests/robot_model_test.py::test_benchmark_*`` measure the
+paths (``python3 -m pytest -m benchmark --benchmark-enable tests/robot_model_test.py``).
 """
 
 from __future__ import annotations
@@ -108,6 +108,9 @@ class FastStepper:
     ``stepper(x, u, p)`` returns a new numpy array equal to
     ``np.asarray(fn(x, u, p)).ravel()``.  Inputs and the first output must be
     dense column vectors (true of the robot's ``step``).
+
+    One stepper owns one set of buffers: it is not thread-safe (make one per
+    thread or process).
 
     Attributes
     ----------

@@ -46,12 +46,16 @@ the MCU's timer does).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from ..config import Config
 from . import motor as _motor
+
+if TYPE_CHECKING:
+    from .compiled import FastStepper
 
 __all__ = ["RobotModel", "robot_model", "STATE_NAMES", "INPUT_NAMES", "PARAM_NAMES",
            "DEFAULT_SUBSTEPS", "rk4_step_function", "straight_run_equilibrium"]
@@ -113,10 +117,12 @@ class RobotModel:
 
         return compile_function(self.step)
 
-    def fast_stepper(self) -> "FastStepper":  # noqa: F821 (documented in .compiled)
+    def fast_stepper(self) -> FastStepper:
         """A direct ctypes caller of the compiled step, for tight Python loops.
 
-        See :class:`.compiled.FastStepper`; it falls back to calling ``step``.
+        ``stepper(x, u, p) -> x_next`` (numpy arrays) costs ~3 us instead of
+        ~50 us for ``step``; see :class:`.compiled.FastStepper` (not
+        thread-safe; falls back to calling ``step`` without a C compiler).
         """
         from .compiled import FastStepper
 

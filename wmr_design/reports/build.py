@@ -167,9 +167,6 @@ def build_report(out_dir: str | Path, *, quick: bool = False, seed: int = 0, pro
     sections : sequence of str, optional
         Dotted section module names (default :data:`SECTION_MODULES`).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from tqdm import tqdm
 

@@ -21,6 +21,10 @@ def register(subparsers: Any) -> None:
 
 
 def _report_command(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, never a window
+
     from ..config import load_config
     from .build import build_report
 

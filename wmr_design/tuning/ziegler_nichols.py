@@ -383,10 +383,11 @@ def reaction_curve(sys: control.LTI, t_final: float | None = None) -> ReactionCu
     if not _is_stable(sys):
         raise ZieglerNicholsError("reaction_curve: the plant is open-loop unstable")
     if t_final is None:
-        poles = sys.poles()
+        poles = sys.poles().astype(complex)
         if sys.isdtime(strict=True):
-            poles = np.log(poles.astype(complex)) / sys.dt
-        slowest = np.min(np.abs(poles.real[np.abs(poles.real) > 0]))
+            poles = np.log(poles[np.abs(poles) > 0]) / sys.dt
+        rates = np.abs(poles.real)
+        slowest = np.min(rates[(rates > 0) & np.isfinite(rates)])
         t_final = max(10.0 / slowest, control.step_response(sys).time[-1])
     if sys.isdtime(strict=True):
         t = np.arange(0.0, t_final + sys.dt / 2, sys.dt)
