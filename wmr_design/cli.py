@@ -24,6 +24,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "wmr_design.deploy.commands",
     "wmr_design.vision.commands",
     "wmr_design.planning.commands",
+    "wmr_design.sim.commands",
 )
 
 

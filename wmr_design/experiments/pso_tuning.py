@@ -25,7 +25,7 @@ import numpy as np
 from ..config import Config
 from ..sim.batch import step_responses
 
-__all__ = ["PSOTuningResult", "pso_tuning", "step_cost"]
+__all__ = ["PSOTuningResult", "pso_tuning", "step_cost", "tuned_gains"]
 
 
 def step_cost(config: Config, theta_gains: np.ndarray, *, seed: int | None = None) -> np.ndarray:
@@ -109,3 +109,33 @@ def pso_tuning(config: Config | None = None, *, seed: int | None = None,
     return PSOTuningResult(gains=gains, best_cost=float(res.best_cost), history=h,
                            mean_history=np.asarray(res.mean_history, dtype=float),
                            n_evaluations=int(res.n_evaluations), converged=converged, seed=seed)
+
+
+def tuned_gains(config: Config, seed: int | None = None) -> tuple[tuple[float, float], ...]:
+    """The PSO-PD gains of ``config`` and ``seed``, tuned once and cached on disk.
+
+    The cache is a JSON file under :func:`wmr_design.models.compiled.cache_dir`
+    named by a hash of the configuration's TOML and the seed, so a changed
+    configuration is tuned again (what ``wmr-design simulate --controller pso-pd``
+    uses; the report always tunes afresh).
+    """
+    import hashlib
+    import json
+
+    from ..config import to_toml_string
+    from ..models.compiled import cache_dir
+
+    seed = config.disturbance.seed if seed is None else int(seed)
+    key = hashlib.sha256(f"{to_toml_string(config)}\nseed={seed}".encode()).hexdigest()[:16]
+    path = cache_dir() / f"pso_gains_{key}.json"
+    if path.exists():
+        try:
+            return tuple(tuple(float(v) for v in pair) for pair in json.loads(path.read_text()))
+        except (ValueError, TypeError):
+            pass  # a corrupt cache file is re-tuned and overwritten
+    gains = pso_tuning(config, seed=seed).gains
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps([list(p) for p in gains]))
+    tmp.replace(path)
+    return gains
