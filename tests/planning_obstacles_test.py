@@ -83,15 +83,16 @@ def test_overlapping_obstacles_become_one_and_merge_gap_zero_only_unites_touchin
     assert len(grow_obstacles(_two_squares(0.01), BIG, cfg).polygons) == 2
 
 
-def test_obstacles_are_clipped_to_the_wall_clearance_rectangle():
+def test_obstacles_are_clipped_to_the_arena_and_the_walls_kept_as_a_rectangle():
     arena = Arena(3.0, 2.4)
     fs = grow_obstacles([box(0.7, 0.0, 1.0, 1.1), box(2.9, 2.0, 3.2, 2.6)], arena, CFG)
     assert fs.bounds == (R, R, 3.0 - R, 2.4 - R)
-    inner = box(*fs.bounds)
     for p in fs.polygons:
-        assert inner.buffer(1e-12).contains(p)
-    # the part outside the arena is gone, the wall-side vertices lie on the clearance line
-    assert min(p.bounds[1] for p in fs.polygons) == pytest.approx(R)
+        assert box(0, 0, 3.0, 2.4).buffer(1e-12).contains(p)
+    # an obstacle against a wall still blocks the clearance line along that wall
+    assert min(p.bounds[1] for p in fs.polygons) == pytest.approx(0.0)
+    with pytest.raises(EndpointError, match="inside grown obstacle"):
+        fs.check_point("start", (0.85, R))
 
 
 def test_a_ring_of_obstacles_keeps_its_free_pocket_as_a_hole():

@@ -12,7 +12,12 @@ the grown configuration space" (paper 2.2).  Here:
    merged: their union is closed (dilated by half the gap, eroded back), which fills the
    narrow passage between them; an obstacle with no close neighbour keeps its exact shape;
 3. the walls: the centre must stay ``r`` away from them, so the free space is the arena
-   shrunk by ``r`` (a convex rectangle) minus the grown obstacles, each clipped to it.
+   shrunk by ``r`` (a convex rectangle, ``FreeSpace.bounds``) minus the grown obstacles.
+   The grown obstacles are clipped to the arena, not to that rectangle: clipping them to
+   it would turn the stretch of the clearance line that runs through an obstacle
+   touching a wall into a boundary edge, a zero-width "corridor" through the obstacle.
+   Obstacle vertices outside the rectangle are not graph nodes (see
+   :mod:`~wmr_design.planning.visibility`).
 
 Enclosed free pockets (holes of a merged obstacle) are kept: they are free space, just
 unreachable from outside, which the planner reports as :class:`~.astar.NoPathError`.
@@ -67,7 +72,7 @@ class FreeSpace:
     Attributes
     ----------
     polygons : tuple of shapely.Polygon
-        Grown, merged obstacles clipped to ``bounds``; pairwise disjoint interiors.
+        Grown, merged obstacles clipped to the arena; pairwise disjoint interiors.
     bounds : (xmin, ymin, xmax, ymax)
         The arena shrunk by ``radius`` (the walls as a constraint).
     radius : float
@@ -177,6 +182,6 @@ def grow_obstacles(obstacles: Iterable[Any], arena: Arena, config: Config) -> Fr
         grown = merged
     bounds = (r, r, arena.width - r, arena.height - r)
     union = shapely.union_all(grown) if grown else Polygon()
-    clipped = union.intersection(box(*bounds)).simplify(1e-9)
+    clipped = union.intersection(box(0.0, 0.0, arena.width, arena.height)).simplify(1e-9)
     return FreeSpace(polygons=tuple(_polygons(clipped)), bounds=bounds, radius=r, arena=arena,
                      obstacles=given)

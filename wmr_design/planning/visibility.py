@@ -1,10 +1,13 @@
 """Visibility graph of the grown obstacles and its adjacency matrix (paper 2.2, Fig 3).
 
-Nodes are the vertices of the grown obstacles (every ring, holes included) followed by
-extra points (the start and the goal).  Two nodes are joined when the straight segment
-between them does not enter the interior of any grown obstacle; the free space is a
-convex rectangle minus the obstacles, so the walls never block a segment between two
-nodes inside it.  "The information regarding inter-node connection along the path is
+Nodes are the vertices of the grown obstacles (every ring, holes included) that lie in
+the wall clearance rectangle ``FreeSpace.bounds``, followed by extra points (the start
+and the goal).  Two nodes are joined when the straight segment between them does not
+enter the interior of any grown obstacle; the free space is that convex rectangle minus
+the obstacles, so the walls never block a segment between two nodes inside it.  (A
+vertex outside the rectangle is unreachable; where an obstacle edge crosses the
+clearance line the free space has a convex corner, through which no shortest path
+bends, so those crossings need no nodes either.)  "The information regarding inter-node connection along the path is
 stored in an adjacency matrix" (paper 2.2): ``A[i, j]`` is the Euclidean length of the
 segment when it is free and ``inf`` when it is blocked (and on the diagonal).
 
@@ -179,14 +182,20 @@ def visibility_graph(free: FreeSpace, points: Any = (), *, tol: float = 1e-9) ->
     (True, 8)
     """
     verts, edges, ring_next = obstacle_edges(free)
+    x0, y0, x1, y1 = free.bounds
+    keep = np.flatnonzero((verts[:, 0] >= x0 - tol) & (verts[:, 0] <= x1 + tol)
+                          & (verts[:, 1] >= y0 - tol) & (verts[:, 1] <= y1 + tol))
+    renumber = np.full(len(verts), -1)           # old vertex index -> node index, or -1
+    renumber[keep] = np.arange(len(keep))
+    next_kept = renumber[ring_next[keep]]        # ring successor as a node (-1: dropped)
     extra = np.asarray(points, dtype=float).reshape(-1, 2)
-    nodes = np.concatenate([verts, extra])
+    nodes = np.concatenate([verts[keep], extra])
     n = len(nodes)
     adjacency = np.full((n, n), np.inf)
     i, j = np.triu_indices(n, 1)
-    ok = _visible_pairs(nodes, edges, ring_next, free.union, i, j, tol)
+    ok = _visible_pairs(nodes, edges, next_kept, free.union, i, j, tol)
     i, j = i[ok], j[ok]
     dist = np.hypot(*(nodes[j] - nodes[i]).T)
     adjacency[i, j] = dist
     adjacency[j, i] = dist
-    return VisibilityGraph(nodes=nodes, adjacency=adjacency, n_vertices=len(verts))
+    return VisibilityGraph(nodes=nodes, adjacency=adjacency, n_vertices=len(keep))
