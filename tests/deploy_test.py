@@ -1,0 +1,182 @@
+"""wmr-design deploy: clear errors, timing budget, and runs against the virtual robot."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import subprocess
+import sys
+import tty
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from virtual_support import read_line, start_virtual_robot, stop
+from wmr_design.config import Config, DeploySettings, LinkSettings, default_scenario
+from wmr_design.deploy.budget import BudgetError, check_budget
+
+ROBOT_TOML = Path(__file__).resolve().parents[1] / "hardware" / "robot.toml"
+
+
+def cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "wmr_design.cli", *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_robot_toml_example_is_valid():
+    out = cli("config", "--config", str(ROBOT_TOML))
+    assert out.returncode == 0, out.stderr
+
+
+def test_malformed_robot_toml_is_one_line_error(tmp_path):
+    bad = tmp_path / "robot.toml"
+    bad.write_text("[link]\nbaudrate = 'fast'\n")
+    out = cli("deploy", "--config", str(bad), "--goal", "1,1")
+    assert out.returncode == 2
+    assert "link.baudrate" in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_missing_port_is_one_line_error(tmp_path):
+    out = cli("deploy", "--config", str(ROBOT_TOML), "--port", "/dev/no-such-port",
+              "--goal", "1,1", "--runs", str(tmp_path))
+    assert out.returncode == 1
+    assert "/dev/no-such-port" in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_camera_without_frames_is_one_line_error(tmp_path):
+    proc, path, _ = start_virtual_robot("--no-camera", "--duration", "60")
+    try:
+        empty = tmp_path / "empty.avi"
+        empty.write_bytes(b"")
+        out = cli("deploy", "--config", str(ROBOT_TOML), "--port", path, "--camera", str(empty),
+                  "--goal", "1,1", "--runs", str(tmp_path))
+    finally:
+        stop(proc)
+    assert out.returncode == 1, out.stderr
+    assert "camera" in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_robot_that_does_not_answer_is_one_line_error(tmp_path):
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    try:
+        out = cli("deploy", "--config", str(ROBOT_TOML), "--port", os.ttyname(slave),
+                  "--goal", "1,1", "--runs", str(tmp_path))
+    finally:
+        os.close(master)
+        os.close(slave)
+    assert out.returncode == 1
+    assert "no answer from the robot" in out.stderr and "Traceback" not in out.stderr
+
+
+def _cfg(**changes) -> Config:
+    cfg = Config()
+    for section, values in changes.items():
+        cfg = dataclasses.replace(cfg, **{section: dataclasses.replace(getattr(cfg, section),
+                                                                       **values)})
+    return cfg
+
+
+FAST = [1e-5] * 10
+
+
+@pytest.mark.parametrize("changes,match", [
+    ({"link": {"baudrate": 9600}}, "DRIVE at 100/s needs 125 % of 9600 baud"),    # 12*10*100/9600
+    ({"link": {"baudrate": 28800}}, "TELEMETRY at 100/s needs 104 % of 28800"),   # 30*10*100/28800
+    ({"link": {"command_rate": 2000.0, "watchdog": 0.25}}, "exceeds the HLC rate 1000/s"),
+    ({"link": {"watchdog": 0.02}}, "shorter than 3 command periods"),
+    ({"deploy": {"lost_marker_timeout": 0.05}}, "shorter than 3 camera frames"),
+])
+def test_budget_refuses_impossible_configurations_with_numbers(changes, match):
+    with pytest.raises(BudgetError, match=match):
+        check_budget(_cfg(**changes), FAST, FAST)
+
+
+def test_budget_measures_hlc_and_vision_against_their_periods():
+    b = check_budget(Config(), FAST, FAST)
+    assert b.command_share == pytest.approx(12 * 10 * 100 / 115200)
+    with pytest.raises(BudgetError, match=r"HLC step takes 0\.600 ms"):
+        check_budget(Config(), [6e-4] * 5, FAST)  # 60 % of 1 ms > hlc_budget_share 50 %
+    with pytest.raises(BudgetError, match=r"pose detection takes 40\.0 ms"):
+        check_budget(Config(), FAST, [0.04] * 5)  # longer than a 33 ms frame
+    assert b.to_dict()["hlc_period"] == 1e-3
+
+
+def test_deploy_imports_nothing_heavy():
+    code = ("import sys, wmr_design.deploy.loop, wmr_design.deploy.commands; "
+            "print(sorted(m for m in ('casadi', 'control', 'scipy', 'matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == "[]", out.stderr
+
+
+def _deploy_against_virtual_robot(tmp_path, *extra: str, timeout: float) -> tuple:
+    log = tmp_path / "truth.csv"
+    proc, path, url = start_virtual_robot("--log", str(log), "--duration", str(timeout + 30))
+    try:
+        deploy = subprocess.Popen([sys.executable, "-m", "wmr_design.cli", "deploy", "--config",
+                                   str(ROBOT_TOML), "--port", path, "--camera", url,
+                                   "--goal", "2.7,2.1", "--runs", str(tmp_path / "runs"), *extra],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            first = read_line(deploy, 60.0)
+            rc = deploy.wait(timeout)
+        finally:
+            if deploy.poll() is None:
+                deploy.kill()
+                deploy.wait(10)
+    finally:
+        stop(proc)
+    assert first.startswith("run folder: "), first
+    run_dir = Path(first.split(": ", 1)[1])
+    summary = json.loads((run_dir / "summary.json").read_text())
+    truth = np.genfromtxt(log, delimiter=",", names=True)
+    return rc, run_dir, summary, truth
+
+
+def test_short_deploy_run_drives_the_virtual_robot(tmp_path):
+    rc, run_dir, summary, truth = _deploy_against_virtual_robot(tmp_path, "--duration", "6",
+                                                                timeout=90.0)
+    assert rc == 0 and summary["reason"].startswith("stopped after the requested 6 s")
+    for name in ("config.toml", "plan.json", "trajectory.csv", "telemetry.csv"):
+        assert (run_dir / name).stat().st_size > 0
+    rows = np.genfromtxt(run_dir / "telemetry.csv", delimiter=",", names=True)
+    assert len(rows) > 300                       # ~100 commands per second
+    assert np.ptp(rows["mcu_time"]) > 3e6        # telemetry flowed for seconds
+    link = summary["link"]
+    assert link["sent"] > 300 and link["received"] > 300 and link["bad"] == 0
+    assert summary["frames"]["processed"] > 60   # ~30 fps
+    start = default_scenario().start
+    moved = np.hypot(truth["x"] - start.x, truth["y"] - start.y).max()
+    turned = np.ptp(truth["theta"])
+    assert moved > 0.005 or turned > 0.1         # the robot moved (it first turns in place)
+    budget = summary["timing"]["budget"]
+    assert budget["hlc_step_median"] < 0.5e-3 and budget["vision_median"] < 1 / 30
+
+
+def _clearance(truth, scenario) -> float:
+    from shapely.geometry import Point, Polygon
+
+    polys = [Polygon(o.points) for o in scenario.obstacles]
+    return min(min(p.distance(Point(x, y)) for p in polys)
+               for x, y in zip(truth["x"][::10], truth["y"][::10]))
+
+
+@pytest.mark.slow
+def test_deploy_reaches_the_goal_of_the_default_scenario(tmp_path):
+    """End to end: virtual robot over the pty and the MJPEG camera, the whole default path."""
+    rc, run_dir, summary, truth = _deploy_against_virtual_robot(tmp_path, timeout=150.0)
+    scenario = default_scenario()
+    assert rc == 0, summary["reason"]
+    assert summary["reached_goal"]
+    gx, gy = scenario.goal.x, scenario.goal.y
+    assert math.hypot(truth["x"][-1] - gx, truth["y"][-1] - gy) < 0.1
+    # the robot's disc never touches an obstacle
+    assert _clearance(truth, scenario) > Config().geometry.robot_radius
+    assert LinkSettings().baudrate == 115200 and DeploySettings().goal_tolerance == 0.05
