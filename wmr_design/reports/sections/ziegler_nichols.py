@@ -17,12 +17,14 @@ def build(ctx: ReportContext) -> Section:
     ts = cfg.llc.sample_time
     rows = []
     ultimate = {}
+    reactions = {}
     for side in ("left", "right"):
         plant = motor_loop(cfg, side, wheel_speed=_WHEEL_SPEED)
         paper = cfg.llc.pi_left if side == "left" else cfg.llc.pi_right
         u = ultimate_gain(plant)
         r = reaction_curve(plant)
         ultimate[side] = u
+        reactions[side] = r
         rows.append((side, "ultimate gain", u.ultimate_gain, u.ultimate_period * 1e3, float("nan"),
                      u.check.amplitude_ratio, u.gains["PI"].kp, u.gains["PI"].ki,
                      paper.kp, paper.ki))
@@ -56,4 +58,38 @@ K_u = k_p/0.45 = {fmt(cfg.llc.pi_left.kp / 0.45)} about {fmt(left.ultimate_gain 
 times smaller than ours: the paper does not state its speed units, measurement delay or
 motor, and our gains follow from our assumed motor (`MotorParams`), not from the paper.
 """
-    return Section(markdown=text, tables={"table5": table})
+    text += """
+The figure shows the cross-check: the simulated P loop at K_u (a sustained oscillation
+with alternating samples) and at 0.9 K_u (decaying), and the left motor's reaction curve
+with its tangent.
+"""
+    return Section(markdown=text, tables={"table5": table},
+                   figures={"checks": _figure(cfg, ultimate, reactions["left"])})
+
+
+def _figure(cfg, ultimate, reaction):  # type: ignore[no-untyped-def]
+    import matplotlib.pyplot as plt
+
+    from ...tuning.ziegler_nichols import motor_loop, simulate_oscillation
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    ax = axes[0]
+    for side, res in ultimate.items():
+        n = 30
+        ax.step(res.check.t[:n] * 1e3, res.check.y[:n], where="post",
+                label=f"{side}: K_u = {fmt(res.ultimate_gain)}")
+    below = simulate_oscillation(motor_loop(cfg, "left", wheel_speed=_WHEEL_SPEED),
+                                 0.9 * ultimate["left"].ultimate_gain, 0.03)
+    ax.step(below.t[:30] * 1e3, below.y[:30], where="post", linestyle="--",
+            label="left: 0.9 K_u")
+    ax.set_xlabel("time [ms]")
+    ax.set_ylabel("wheel speed [rad/s] (unit step reference)")
+    ax.set_title("P loop at the ultimate gain (linear, discrete)")
+    ax.legend(loc="upper right", framealpha=0.95, fontsize="small")
+    reaction.plot(axes[1])
+    axes[1].set_xlim(0, 5 * (reaction.dead_time + reaction.time_constant))
+    axes[1].set_ylabel("wheel speed [rad/s] per PWM count")
+    axes[1].set_title("left motor: reaction curve (open-loop unit step)")
+    for a in axes:
+        a.grid(alpha=0.3)
+    return fig
