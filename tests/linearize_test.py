@@ -108,3 +108,11 @@ def test_bad_side_and_point() -> None:
         motor_transfer_function(CFG, "middle")  # type: ignore[arg-type]
     with pytest.raises(LinearizationError, match="x0: expected 7"):
         linearize(MODEL, [0.0] * 6, [0.0, 0.0])
+
+
+def test_payload_slows_the_motor_but_keeps_its_gain() -> None:
+    light = motor_transfer_function(CFG, "left")
+    heavy = motor_transfer_function(CFG, "left", payload=True)
+    slow = lambda g: np.min(np.abs(g.poles().real))  # noqa: E731
+    assert slow(heavy) < slow(light)
+    assert float(heavy.dcgain()) == pytest.approx(float(light.dcgain()), rel=1e-9)
