@@ -464,7 +464,8 @@ class PSOSettings(_Checked):
     online_particles, online_iterations : int
         Online mode: the small swarm of each re-tune (assumed 10 x 10).
     online_steps : int
-        Online mode: integration steps of the prediction over the horizon.
+        Online mode: Euler steps of the prediction over the horizon (10: h = 20 ms,
+        2 mm of travel at 0.1 m/s; the re-tune cost is linear in it).
     """
 
     n_particles: int = _int(30, "swarm size", ge=1)
@@ -481,7 +482,7 @@ class PSOSettings(_Checked):
     online_horizon: float = _num(0.2, "[s]", gt=0)
     online_particles: int = _int(10, "online swarm size", ge=1)
     online_iterations: int = _int(10, "online iterations", ge=1)
-    online_steps: int = _int(20, "prediction steps", ge=1)
+    online_steps: int = _int(10, "prediction steps", ge=1)
 
     def __post_init__(self) -> None:
         super().__post_init__()
