@@ -83,21 +83,32 @@ class BatchStepper:
 
 
 class _BatchPI:
-    """Vectorised ``runtime.pi.PI`` (eq 24, saturation, conditional integration)."""
+    """Vectorised ``runtime.pi.PI`` (eq 24, saturation, anti-windup that integrates up to
+    the limit and never beyond) for several loops at once: gains and limits have one row
+    per loop, values are (rows, n)."""
 
-    def __init__(self, kp: float, ki: float, dt: float, limit: float, n: int) -> None:
-        self.kp, self.ki, self.dt, self.limit = kp, ki, dt, limit
-        self.integral = np.zeros(n)
+    def __init__(self, kp, ki, dt: float, limit, n: int) -> None:
+        col = lambda v: np.asarray(v, dtype=float).reshape(-1, 1)  # noqa: E731
+        self.kp, self.ki, self.limit = col(kp), col(ki), col(limit)
+        self.has_ki = self.ki > 0.0
+        self.ki_safe = np.where(self.has_ki, self.ki, 1.0)
+        self.dt = dt
+        self.integral = np.zeros((self.kp.shape[0], n))
 
     def step(self, e: np.ndarray) -> np.ndarray:
-        lim = self.limit
-        trial = self.integral + e * self.dt
-        u = self.kp * e + self.ki * trial
-        hi, lo = u > lim, u < -lim
-        accept = ~(hi | lo) | (hi & (e <= 0.0)) | (lo & (e >= 0.0))
-        self.integral = np.where(accept, trial, self.integral)
-        u = np.where(hi | lo, self.kp * e + self.ki * self.integral, u)
-        return np.clip(u, -lim, lim)
+        lim, ki, integral = self.limit, self.ki, self.integral
+        kpe = self.kp * e
+        trial = integral + e * self.dt
+        u = kpe + ki * trial
+        up = (u > lim) & (e > 0.0)
+        down = ~up & (u < -lim) & (e < 0.0)
+        b_up = np.where(self.has_ki, (lim - kpe) / self.ki_safe, integral)
+        b_dn = np.where(self.has_ki, (-lim - kpe) / self.ki_safe, integral)
+        integral = np.where(up, np.where(b_up > integral, b_up, integral),
+                            np.where(down, np.where(b_dn < integral, b_dn, integral), trial))
+        self.integral = integral
+        u = kpe + ki * integral
+        return np.minimum(np.maximum(u, -lim), lim)
 
 
 def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None,
@@ -145,9 +156,10 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
     latency = cam.latency_steps
     stepper = BatchStepper.get(config, n)
     pwm_max = config.motors.left.pwm_max
-    pi_l = _BatchPI(llc.pi_left.kp, llc.pi_left.ki, dt, pwm_max, n)
-    pi_r = _BatchPI(llc.pi_right.kp, llc.pi_right.ki, dt, pwm_max, n)
+    pi_lr = _BatchPI((llc.pi_left.kp, llc.pi_right.kp), (llc.pi_left.ki, llc.pi_right.ki), dt,
+                     (pwm_max, pwm_max), n)
     pi_o = _BatchPI(llc.pi_offset.kp, llc.pi_offset.ki, dt, llc.offset_limit, n)
+    e_lr = np.empty((2, n))
     inv_r, l_over_r, tl_over_r = 1.0 / geo.wheel_radius, geo.half_track / geo.wheel_radius, \
         geo.track_width / geo.wheel_radius
     ds_pc = 0.5 * geo.wheel_radius * enc.rad_per_count
@@ -214,18 +226,19 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
             u_t = kpt * e_t + kdt * r_t
             kf = tuner.evaluate_array(e_x * inv_scale, e_y * inv_scale) if tuner else hl.fusion_k
             dw = kf * (u_x + u_y) + (1.0 - kf) * u_t              # eq 21-22
-            w_cmd = np.clip(ref_w - dw, -lim_w, lim_w)              # eq 23
+            w_cmd = np.minimum(np.maximum(ref_w - dw, -lim_w), lim_w)              # eq 23
             v_cmd = ref_v * ones
         a, b = v_cmd * inv_r, w_cmd * l_over_r                      # LLC, eq 4
         wl_t, wr_t = a - b, a + b
         if llc.use_offset:
-            delta = pi_o.step(w_cmd * tl_over_r + (n_l - n_r))      # eq 25
+            delta = pi_o.step(w_cmd * tl_over_r + (n_l - n_r))[0]   # eq 25
         else:
             delta = 0.0
-        pl = np.rint(pi_l.step((wl_t - n_l) - delta))               # eq 26, 24
-        pr = np.rint(pi_r.step((wr_t - n_r) + delta))
+        e_lr[0] = (wl_t - n_l) - delta                              # eq 26
+        e_lr[1] = (wr_t - n_r) + delta
+        pwm = np.rint(pi_lr.step(e_lr))                             # eq 24, PI_left/right
         theta[:, k] = th
-        state = stepper(state, np.stack([pl, pr], axis=1))
+        state = stepper(state, pwm.T)
         wl, wr = state[:, 3], state[:, 4]
         h = 0.5 * dt                                                # WheelEncoders.step
         ang_l = ang_l + h * (prev_l + wl)
