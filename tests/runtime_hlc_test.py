@@ -183,3 +183,14 @@ def test_dict_round_trip_gives_identical_commands(make):
     a2 = make()
     assert [a2.step(p, r) for p, r in zip(poses, refs)] == [c.step(p, r) for p, r in zip(poses, refs)]
     assert b.to_dict()["type"] == a.to_dict()["type"]
+
+
+def test_numpy_scalar_inputs_leave_plain_float_state():
+    """Poses from a simulator's numpy state must not turn the controller state into numpy
+    scalars (which would make every later step several times slower)."""
+    ctl = AFTPD.from_config(CFG)
+    for p in np.random.default_rng(3).normal(0, 0.05, (20, 3)):
+        ctl.step(p, Reference(0.0, 0.0, 0.0, 0.1, 0.0))
+    loop = ctl.loop_theta
+    assert all(type(v) is float for v in loop.adapter_p.rls.theta + loop.tuner_d.centers)
+    assert type(loop.pd.previous) is float

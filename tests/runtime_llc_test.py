@@ -105,3 +105,9 @@ def test_round_trip_and_errors():
     assert copy.step(0.1, 0.2, 1.0, 1.0) == llc.step(0.1, 0.2, 1.0, 1.0)
     with pytest.raises(ControllerError, match="pwm_max"):
         LowLevelController(LowLevelSettings(), Geometry(), pwm_max=0)
+
+
+def test_numpy_scalar_inputs_leave_plain_float_state():
+    llc = LowLevelController.from_config(CFG, quantize=False)
+    llc.step(np.float64(0.05), np.float64(0.1), np.float64(1.0), np.float64(1.2))
+    assert all(type(pi.integral) is float for pi in (llc.pi_left, llc.pi_right, llc.pi_offset))

@@ -144,7 +144,7 @@ class FuzzyGainTuner:
         If the table is not 5 x 5 of "S"/"M"/"B" or the centres are not 3 finite numbers.
     """
 
-    __slots__ = ("rules", "centers", "_idx")
+    __slots__ = ("rules", "centers", "_idx", "_idx_array")
 
     def __init__(self, rules, centers=(0.0, 0.5, 1.0)) -> None:
         rows = [tuple(r) for r in rules]
@@ -162,6 +162,7 @@ class FuzzyGainTuner:
         self.rules = tuple(rows)
         self.centers = centers
         self._idx = tuple(_OUT_INDEX[cell] for row in rows for cell in row)
+        self._idx_array = np.array(self._idx, dtype=np.intp)
 
     def evaluate(self, e: float, de: float) -> float:
         """Tuner output u (eq 11/14) for normalised inputs (saturated to [-1, 1])."""
@@ -187,20 +188,22 @@ class FuzzyGainTuner:
 
     def evaluate_array(self, e, de) -> np.ndarray:
         """Vectorised :meth:`evaluate` over arrays of inputs (broadcast), e.g. for surfaces."""
-        e, de = np.broadcast_arrays(np.clip(np.asarray(e, dtype=float), -1.0, 1.0),
-                                    np.clip(np.asarray(de, dtype=float), -1.0, 1.0))
-        x = (e + 1.0) * 2.0
-        i = np.minimum(x.astype(int), 3)
+        x = (np.minimum(np.maximum(np.asarray(e, dtype=float), -1.0), 1.0) + 1.0) * 2.0
+        y = (np.minimum(np.maximum(np.asarray(de, dtype=float), -1.0), 1.0) + 1.0) * 2.0
+        i = np.minimum(x.astype(np.intp), 3)
+        j = np.minimum(y.astype(np.intp), 3)
         a = x - i
-        y = (de + 1.0) * 2.0
-        j = np.minimum(y.astype(int), 3)
         b = y - j
-        c = np.asarray(self.centers)[np.asarray(self._idx)]   # centre of each cell's consequent
+        a0 = 1.0 - a
+        b0 = 1.0 - b
+        c = np.asarray(self.centers)[self._idx_array]   # centre of each cell's consequent
         base = i * 5 + j
-        w = (np.minimum(1.0 - a, 1.0 - b), np.minimum(1.0 - a, b), np.minimum(a, 1.0 - b),
-             np.minimum(a, b))
-        num = w[0] * c[base] + w[1] * c[base + 1] + w[2] * c[base + 5] + w[3] * c[base + 6]
-        return num / (w[0] + w[1] + w[2] + w[3])
+        w00 = np.minimum(a0, b0)
+        w01 = np.minimum(a0, b)
+        w10 = np.minimum(a, b0)
+        w11 = np.minimum(a, b)
+        num = w00 * c[base] + w01 * c[base + 1] + w10 * c[base + 5] + w11 * c[base + 6]
+        return num / (w00 + w01 + w10 + w11)
 
     def to_dict(self) -> dict:
         """Rule table and centres as a plain dict."""

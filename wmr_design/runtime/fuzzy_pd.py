@@ -109,10 +109,12 @@ class FuzzyTunedPD:
         de = pd.rate(e)
         en = e * self._inv_es
         base, w00, w01, w10, w11 = _cell(en, de * self._inv_rs)
-        dp = self.tuner_p._deltas(base, w00, w01, w10, w11)
-        dd = self.tuner_d._deltas(base, w00, w01, w10, w11)
-        cp = self.tuner_p.centers
-        cd = self.tuner_d.centers
+        tp = self.tuner_p
+        td = self.tuner_d
+        dp = tp._deltas(base, w00, w01, w10, w11)
+        dd = td._deltas(base, w00, w01, w10, w11)
+        cp = tp.centers
+        cd = td.centers
         up = dp[0] * cp[0] + dp[1] * cp[1] + dp[2] * cp[2]
         ud = dd[0] * cd[0] + dd[1] * cd[1] + dd[2] * cd[2]
         lo = self.gain_low

@@ -346,7 +346,20 @@ class CenterAdapter:
     def update(self, d0: float, d1: float, d2: float, u: float, e_norm: float,
                mismatch: float) -> None:
         """One adaptation step with deltas (d0, d1, d2) and the current output ``u``."""
+        lo = self.low
+        hi = self.high
         t = u + self.sign * self.gain * mismatch * e_norm
-        t = self.high if t > self.high else (self.low if t < self.low else t)
-        self.rls._update3(d0, d1, d2, t)
-        project_centers(self.rls.theta, self.low, self.high, self.tuner.centers)
+        t = hi if t > hi else (lo if t < lo else t)
+        rls = self.rls
+        rls._update3(d0, d1, d2, t)
+        th = rls.theta                       # project_centers, inlined (hot path)
+        c = self.tuner.centers
+        a = th[0]
+        a = hi if a > hi else (lo if a < lo else a)
+        b = th[1]
+        b = hi if b > hi else (a if b < a else b)
+        d = th[2]
+        d = hi if d > hi else (b if d < b else d)
+        c[0] = a
+        c[1] = b
+        c[2] = d

@@ -130,7 +130,10 @@ class LowLevelController:
         pwm_l, pwm_r : int or float
             PWM commands in [-pwm_max, pwm_max] (int when ``quantize``).
         """
-        a = v * self._inv_r
+        omega = float(omega)   # plain floats: numpy scalars in the integrals slow every step
+        n_l = float(n_l)
+        n_r = float(n_r)
+        a = float(v) * self._inv_r
         b = omega * self._l_over_r
         wl = a - b                                          # eq 4
         wr = a + b

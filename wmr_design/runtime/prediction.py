@@ -19,6 +19,8 @@ Model (kinematic unicycle, forward Euler with step h = horizon / steps):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = ["predict_tracking_cost"]
@@ -55,21 +57,23 @@ def predict_tracking_cost(gains, pose, ref, *, horizon: float, steps: int, fusio
     """
     g = np.atleast_2d(np.asarray(gains, dtype=float))
     n = g.shape[0]
+    kpx, kdx, kpy, kdy, kpt, kdt = (np.ascontiguousarray(g[:, i]) for i in range(6))
     try:
         x0, y0, t0 = pose.x, pose.y, pose.theta
     except AttributeError:
         x0, y0, t0 = pose
     h = horizon / steps
     inv_h = 1.0 / h
+    vh = ref.v * h
     x = np.full(n, float(x0))
     y = np.full(n, float(y0))
     th = np.full(n, float(t0))
-    xd, yd, thd, v, wd = ref.x, ref.y, ref.theta, ref.v, ref.omega
-    prev = None
+    xd, yd, thd, wd = ref.x, ref.y, ref.theta, ref.omega
     total = np.zeros(n)
     tuner = fusion.tuner
     inv_scale = 1.0 / fusion.error_scale
-    for _ in range(steps):
+    k = fusion.k_fixed
+    for step in range(steps):
         dx = x - xd
         dy = y - yd
         c = np.cos(th)
@@ -78,22 +82,22 @@ def predict_tracking_cost(gains, pose, ref, *, horizon: float, steps: int, fusio
         ey = c * dy - s * dx
         et = _wrap(th - thd)
         total += ex * ex + ey * ey + et * et
-        if prev is None:
-            ux = g[:, 0] * ex
-            uy = g[:, 2] * ey
-            ut = g[:, 4] * et
+        if step == 0:
+            ux = kpx * ex
+            uy = kpy * ey
+            ut = kpt * et
         else:
-            ux = g[:, 0] * ex + g[:, 1] * (ex - prev[0]) * inv_h
-            uy = g[:, 2] * ey + g[:, 3] * (ey - prev[1]) * inv_h
-            ut = g[:, 4] * et + g[:, 5] * _wrap(et - prev[2]) * inv_h
-        prev = (ex, ey, et)
-        k = fusion.k_fixed if tuner is None else tuner.evaluate_array(ex * inv_scale,
-                                                                         ey * inv_scale)
+            ux = kpx * ex + kdx * ((ex - px) * inv_h)
+            uy = kpy * ey + kdy * ((ey - py) * inv_h)
+            ut = kpt * et + kdt * (_wrap(et - pt) * inv_h)
+        px, py, pt = ex, ey, et
+        if tuner is not None:
+            k = tuner.evaluate_array(ex * inv_scale, ey * inv_scale)
         w = np.clip(wd - (k * (ux + uy) + (1.0 - k) * ut), -max_omega, max_omega)
-        x = x + v * c * h
-        y = y + v * s * h
+        x = x + vh * c
+        y = y + vh * s
         th = th + w * h
-        xd = xd + v * np.cos(thd) * h
-        yd = yd + v * np.sin(thd) * h
-        thd = thd + wd * h
+        xd += vh * math.cos(thd)
+        yd += vh * math.sin(thd)
+        thd += wd * h
     return total / steps

@@ -88,8 +88,8 @@ def tracking_error(pose, ref) -> tuple[float, float, float]:
         xd, yd, thd = ref.x, ref.y, ref.theta
     except AttributeError:
         xd, yd, thd = ref[0], ref[1], ref[2]
-    dx = xr - xd
-    dy = yr - yd
+    dx = float(xr - xd)          # plain floats: numpy scalars would slow every later step
+    dy = float(yr - yd)
     c = math.cos(thr)
     s = math.sin(thr)
-    return c * dx + s * dy, c * dy - s * dx, wrap_angle(thr - thd)
+    return c * dx + s * dy, c * dy - s * dx, wrap_angle(float(thr - thd))
