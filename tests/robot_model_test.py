@@ -53,7 +53,7 @@ def test_step_matches_radau() -> None:
     for u in rng.uniform(-300, 300, (8, 2)):
         x = np.asarray(MODEL.step(x, u, p)).ravel()
         sol = solve_ivp(lambda t, z: np.asarray(MODEL.f(z, u, p)).ravel(), (0.0, MODEL.dt), xr,
-                        method="Radau", rtol=1e-11, atol=1e-13,
+                        method="Radau", rtol=1e-10, atol=1e-12,
                         jac=lambda t, z: np.asarray(jac(z, u, p)))
         assert sol.success
         xr = sol.y[:, -1]
@@ -62,6 +62,25 @@ def test_step_matches_radau() -> None:
     assert np.all(worst[:3] < 1e-7), worst
     assert np.all(worst[3:5] < 1e-4), worst
     assert np.all(worst[5:] < 1e-4), worst
+
+
+def test_step_matches_radau_after_a_pwm_step() -> None:
+    """A PWM step from rest, 100 samples of ``step`` against one Radau run."""
+    x_sym, u_sym, p_sym = ca.SX.sym("x", 7), ca.SX.sym("u", 2), ca.SX.sym("p", 2)
+    jac = ca.Function("jf", [x_sym, u_sym, p_sym],
+                      [ca.jacobian(MODEL.f(x_sym, u_sym, p_sym), x_sym)])
+    u, p = np.array([150.0, 140.0]), MODEL.params()
+    x0 = MODEL.initial_state()
+    ref = solve_ivp(lambda t, z: np.asarray(MODEL.f(z, u, p)).ravel(), (0.0, 100 * MODEL.dt), x0,
+                    method="Radau", rtol=1e-12, atol=1e-14, t_eval=np.arange(101) * MODEL.dt,
+                    jac=lambda t, z: np.asarray(jac(z, u, p))).y
+    xs = [x0]
+    for _ in range(100):
+        xs.append(np.asarray(MODEL.step(xs[-1], u, p)).ravel())
+    err = np.abs(np.array(xs).T - ref).max(axis=1)
+    assert np.all(err[:3] < 5e-8), err
+    assert np.all(err[3:5] < 1e-5), err   # wheel speeds reach ~6 rad/s
+    assert np.all(err[5:] < 1e-5), err    # currents peak at ~0.38 A
 
 
 def test_step_is_stable_over_a_long_run() -> None:

@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import functools
 import math
 
 import casadi as ca
@@ -59,12 +60,14 @@ def wrap_angle(angle: ArrayLike) -> np.ndarray:
     return np.where(w <= -math.pi, w + 2.0 * math.pi, w)
 
 
+@functools.lru_cache(maxsize=16)
 def wheel_speeds_function(geometry: Geometry) -> ca.Function:
     """Eq 4: ``wheel_speeds(v, w) -> (omega_l, omega_r)``.
 
     ``omega_l = (v - L w) / R`` and ``omega_r = (v + L w) / R`` with
     R = ``geometry.wheel_radius`` and L = ``geometry.half_track``.
-    Units: v [m/s], w [rad/s], wheel speeds [rad/s].
+    Units: v [m/s], w [rad/s], wheel speeds [rad/s].  Built once per geometry
+    (cached), as is :func:`body_velocity_function`.
     """
     v, w = ca.SX.sym("v"), ca.SX.sym("w")
     r, half = geometry.wheel_radius, geometry.half_track
@@ -72,6 +75,7 @@ def wheel_speeds_function(geometry: Geometry) -> ca.Function:
                        ["v", "w"], ["omega_l", "omega_r"])
 
 
+@functools.lru_cache(maxsize=16)
 def body_velocity_function(geometry: Geometry) -> ca.Function:
     """Inverse of eq 4: ``body_velocity(omega_l, omega_r) -> (v, w)``.
 

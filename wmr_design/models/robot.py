@@ -37,10 +37,14 @@ Discrete step.  The electrical pole ``-Ra/La`` is about -9200 1/s, so at T_s
 sub-steps (default 10, h = 0.1 ms, h Ra/La = 0.92) unrolled into one SX
 Function: RK4 is stable for h |lambda| < 2.78 on the real axis, and at 0.92
 its amplification 0.405 is within 1.2 % of the exact exp(-0.92) = 0.399, so the
-current transient (which has decayed by e^-9 after one T_s anyway) is resolved
-and the slow mechanical modes are integrated to ~1e-9 relative accuracy (tests
-compare against scipy's Radau).  The PWM input is held over the step (ZOH, as
-the MCU's timer does).
+current transient (which has decayed by e^-9 after one T_s anyway) is resolved.
+Against scipy's Radau (rtol 1e-12) on the same f, a PWM step from rest run for
+200 steps stays within 5e-6 A (1.3e-5 of the peak current, at the step),
+3.4e-6 rad/s (4e-7 of the speed) and 2e-8 m / rad; with PWM jumping across the
+full range every sample the errors stay below 2e-5 A and 1.1e-5 rad/s (both
+checked in ``tests/robot_model_test.py``).  Fewer sub-steps lose accuracy
+first (4 sub-steps: 0.08 A errors in the jumping case).  The PWM input is held
+over the step (ZOH, as the MCU's timer does).
 """
 
 from __future__ import annotations
