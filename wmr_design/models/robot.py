@@ -3,17 +3,17 @@
 State, input and parameter vectors (the simulator and the virtual robot rely on
 these exact names and orders):
 
-===========  ====================================================  =======
-name         meaning                                               unit
-===========  ====================================================  =======
-x, y         position of the axle midpoint, world frame            m
-theta        heading, CCW from +x (not wrapped by the model)       rad
-omega_l/r    left / right wheel angular speed                      rad/s
-i_l/r        left / right armature current                         A
-pwm_l/r      PWM command, saturated to +-pwm_max inside the model  counts
-payload_mass        extra mass carried (the paper's case B)        kg
-payload_yaw_inertia its yaw inertia about the axle midpoint        kg m^2
-===========  ====================================================  =======
+===================  ====================================================  ======
+name                 meaning                                               unit
+===================  ====================================================  ======
+x, y                 position of the axle midpoint, world frame            m
+theta                heading, CCW from +x (not wrapped by the model)       rad
+omega_l/r            left / right wheel angular speed                      rad/s
+i_l/r                left / right armature current                         A
+pwm_l/r              PWM command, saturated to +-pwm_max inside the model  counts
+payload_mass         extra mass carried (the paper's case B)               kg
+payload_yaw_inertia  its yaw inertia about the axle midpoint               kg m^2
+===================  ====================================================  ======
 
 Equations.  Each wheel i in {l, r} gets the torque ``tau_i = N eta (K i_i -
 tau_f(N omega_i))`` from its motor (:mod:`.motor`), and pushes the chassis with
@@ -35,7 +35,7 @@ follows the unicycle ODE.  Rolling resistance is not modelled.
 Discrete step.  The electrical pole ``-Ra/La`` is about -9200 1/s, so at T_s
 = 1 ms the ODE is stiff.  ``step`` is classical RK4 with ``n_substeps`` fixed
 sub-steps (default 10, h = 0.1 ms, h Ra/La = 0.92) unrolled into one SX
-Function: RK4 is stable for h |lambda| < 2.78 on the real axis, and at 0.92
+Function: RK4 is stable for h abs(lambda) < 2.78 on the real axis, and at 0.92
 its amplification 0.405 is within 1.2 % of the exact exp(-0.92) = 0.399, so the
 current transient (which has decayed by e^-9 after one T_s anyway) is resolved.
 Against scipy's Radau (rtol 1e-12) on the same f, a PWM step from rest run for

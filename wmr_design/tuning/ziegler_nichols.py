@@ -24,16 +24,16 @@ A sampled response uses forward differences at the interval midpoints.
 Rules (Ziegler and Nichols 1942), parallel form ``u = k_p e + k_i int(e) + k_d de/dt``
 as in eq 24 (k_i = k_p / T_i, k_d = k_p T_d):
 
-==========  =====================  =========  =========
-method      k_p                    T_i        T_d
-==========  =====================  =========  =========
-ultimate P  0.5 K_u                -          -
-ultimate PI 0.45 K_u               T_u / 1.2  -
-ultimate PID 0.6 K_u               T_u / 2    T_u / 8
-reaction P  T / (K L)              -          -
-reaction PI 0.9 T / (K L)          L / 0.3    -
-reaction PID 1.2 T / (K L)         2 L        L / 2
-==========  =====================  =========  =========
+============  ==============  =========  =======
+rule          k_p             T_i        T_d
+============  ==============  =========  =======
+ultimate P    0.5 K_u         -          -
+ultimate PI   0.45 K_u        T_u / 1.2  -
+ultimate PID  0.6 K_u         T_u / 2    T_u / 8
+reaction P    T / (K L)       -          -
+reaction PI   0.9 T / (K L)   L / 0.3    -
+reaction PID  1.2 T / (K L)   2 L        L / 2
+============  ==============  =========  =======
 
 Examples
 --------
