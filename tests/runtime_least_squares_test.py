@@ -132,3 +132,18 @@ def test_bad_rls_arguments():
         RecursiveLeastSquares([0, 1])
     with pytest.raises(LeastSquaresError, match="covariance"):
         RecursiveLeastSquares([0, 0.5, 1], 1.0, -1.0)
+
+
+def test_adapter_is_rls_towards_reference_target_then_projection():
+    s = LeastSquaresSettings(forgetting_factor=0.98, adaptation_gain=0.7)
+    tuner = FuzzyGainTuner(KP_RULES)
+    adapter = CenterAdapter(tuner, s, 1.0)
+    twin = RecursiveLeastSquares([0.0, 0.5, 1.0], 0.98, s.initial_covariance)
+    rng = np.random.default_rng(11)
+    for e, de, m in rng.uniform(-1, 1, (100, 3)):
+        d = tuner.strengths(e, de)
+        u = tuner.evaluate(e, de)
+        adapter.update(*d, u, e, m)
+        twin.update(d, reference_target(u, e, m, gain=0.7, sign=1.0))
+        assert adapter.rls.theta == pytest.approx(twin.theta, abs=1e-12)
+        assert tuner.centers == pytest.approx(project_centers(twin.theta, 0.0, 1.0), abs=1e-12)

@@ -15,6 +15,7 @@ R, L = 0.0325, 0.06
 def test_wheel_targets_are_eq4():
     llc = LowLevelController.from_config(CFG)
     llc.step(0.1, 0.5, 0.0, 0.0)
+    assert llc.last.to_dict()["target_l"] == llc.last.target_l
     m = np.array([[1 / R, -L / R], [1 / R, L / R]]) @ np.array([0.1, 0.5])
     assert (llc.last.target_l, llc.last.target_r) == pytest.approx(tuple(m), abs=1e-12)
 

@@ -105,3 +105,11 @@ def test_pi_output_and_integral_bounded(errors):
 def test_pi_rejects_bad_limit():
     with pytest.raises(ControllerError, match="limit"):
         PI(1.0, 1.0, 0.1, limit=0.0)
+
+
+def test_pd_pi_dict_round_trip():
+    pd = PD(1.5, 0.02, 1e-3, angular=True, initial_error=0.1)
+    assert PD.from_dict(pd.to_dict()).to_dict() == pd.to_dict()
+    for pi in (PI(2.0, 30.0, 1e-3, 255.0), PI(2.0, 30.0, 1e-3)):
+        copy = PI.from_dict(pi.to_dict())
+        assert copy.to_dict() == pi.to_dict() and copy.limit == pi.limit

@@ -136,9 +136,3 @@ class FuzzyTunedPD:
             self.adapter_p.update(dp[0], dp[1], dp[2], up, es, m)
             self.adapter_d.update(dd[0], dd[1], dd[2], ud, es, m)
         return u
-
-    def to_dict(self) -> dict:
-        """Parameters and the current centres (as the initial centres of a copy)."""
-        return {"kp": self.kp_table, "kd": self.kd_table, "error_scale": self.error_scale,
-                "rate_scale": self.rate_scale, "centers_p": list(self.tuner_p.centers),
-                "centers_d": list(self.tuner_d.centers)}

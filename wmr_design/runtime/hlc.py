@@ -262,9 +262,9 @@ class PSOPD(FixedPD):
     online : wmr_design.config.PSOSettings, optional
         When given, every ``online_every`` samples (starting with the first)
         a PSO of ``online_particles`` x ``online_iterations`` over [lower, upper]^6
-        minimises the predicted cost of :func:`~wmr_design.runtime.prediction.
-        predict_tracking_cost` over ``online_horizon`` s (``online_steps``
-        Euler steps); the current gains are one of the initial particles, so a
+        minimises the predicted cost of
+        :func:`~wmr_design.runtime.prediction.predict_tracking_cost` over
+        ``online_horizon`` s (``online_steps`` Euler steps); the current gains are one of the initial particles, so a
         re-tune never predicts worse than keeping them.  Its seed is
         ``seed + number of re-tunes so far`` (reproducible).
 

@@ -345,7 +345,11 @@ class CenterAdapter:
 
     def update(self, d0: float, d1: float, d2: float, u: float, e_norm: float,
                mismatch: float) -> None:
-        """One adaptation step with deltas (d0, d1, d2) and the current output ``u``."""
+        """One adaptation step with deltas (d0, d1, d2) and the current output ``u``.
+
+        The target is :func:`reference_target` and the centres
+        :func:`project_centers` of the new estimate, both inlined here (hot path).
+        """
         lo = self.low
         hi = self.high
         t = u + self.sign * self.gain * mismatch * e_norm
