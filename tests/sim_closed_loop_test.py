@@ -1,0 +1,147 @@
+"""Closed-loop simulation (wmr_design.sim.closed_loop, .batch) and the simulate/step CLI.
+
+Several tests use a *working* low-level configuration: PI_offset off and the
+reference in "timed" mode.  With the defaults (PI_offset on with the Table 5
+gains, "nearest" reference) the simulated robot does not drive the path (the
+offset loop chatters at the sampling rate; the nearest way-point never advances
+through a turn in place) -- those two defects belong to the runtime controllers
+and are checked, as expected failures, in the two ``xfail`` tests below.
+"""
+
+import dataclasses
+import io
+import json
+from contextlib import redirect_stdout
+
+import numpy as np
+import pytest
+
+from wmr_design.config import Config
+from wmr_design.experiments.scenario import make_controller
+from wmr_design.planning.trajectory import build_trajectory
+from wmr_design.runtime.hlc import PSOPD
+from wmr_design.sim.batch import step_responses
+from wmr_design.sim.closed_loop import make_llc, run_loop, simulate, simulate_step
+
+CFG = Config()
+WORKING = dataclasses.replace(
+    CFG, llc=dataclasses.replace(CFG.llc, use_offset=False),
+    hlc=dataclasses.replace(CFG.hlc, reference_mode="timed"))
+L_PATH = np.array([[0.5, 0.5], [1.3, 0.5], [1.3, 1.2]])
+
+
+@pytest.fixture(scope="module")
+def l_traj():
+    return build_trajectory(L_PATH, WORKING, initial_heading=0.0)
+
+
+def straight_speed(config):
+    R = config.geometry.wheel_radius
+    rec = run_loop(config, (0.3, 1.2, 0.0), 4001, command=(1.8 * R, 0.0),
+                   llc=make_llc(config))
+    s = rec.series
+    last = s["t"] >= 3.0            # the final second, after the start-up
+    v = np.diff(s["x"][last]).sum() / (s["t"][last][-1] - s["t"][last][0])
+    return v, s
+
+
+def test_straight_run_at_1_8_rad_s_gives_v_equal_1_8_R():
+    v, s = straight_speed(WORKING)
+    R = CFG.geometry.wheel_radius
+    assert v == pytest.approx(1.8 * R, rel=0.02)
+    assert abs(s["y"][-1] - s["y"][0]) < 0.005          # and it goes straight
+    assert np.mean(s["omega_l"][-1000:]) == pytest.approx(1.8, rel=0.02)
+
+
+@pytest.mark.xfail(reason="runtime LLC: PI_offset with the Table 5 gains chatters at the "
+                          "sampling rate on the model (reported to the lead)", strict=False)
+def test_straight_run_with_default_pi_offset():
+    v, _ = straight_speed(CFG)
+    assert v == pytest.approx(1.8 * CFG.geometry.wheel_radius, rel=0.05)
+
+
+@pytest.mark.xfail(reason="runtime ReferenceSelector 'nearest' does not advance through a "
+                          "turn in place (all way-points at one position; reported)", strict=False)
+def test_default_configuration_reaches_the_goal(l_traj):
+    cfg = dataclasses.replace(WORKING, hlc=CFG.hlc)     # nearest mode, offset off
+    r = simulate(cfg, l_traj, make_controller("pd", cfg))
+    assert r.metrics.reached_goal
+
+
+def test_converges_to_the_path_from_a_displaced_start(l_traj):
+    r = simulate(WORKING, l_traj, make_controller("aft-pd", WORKING), start=(0.5, 0.55, 0.0))
+    assert r.distance[0] == pytest.approx(0.05, abs=1e-9)
+    back = r.t[np.argmax(r.distance <= WORKING.sim.path_tolerance)]
+    assert 0.0 < back < 8.0                               # first return within 8 s
+    along = (r.t > 8.0) & (r.t < 14.0)                    # the rest of the path, before the end
+    assert np.max(r.distance[along]) < 0.01
+    assert r.metrics.reached_goal
+
+
+def test_cases_b_and_c_raise_the_errors_of_fixed_pd(l_traj):
+    rmse = {}
+    for case in "ABC":
+        vals = [simulate(WORKING, l_traj, make_controller("pd", WORKING), case=case, seed=s)
+                .metrics.e_theta.rmse for s in (1, 2)]
+        rmse[case] = np.mean(vals)
+    assert rmse["B"] > rmse["A"]
+    assert rmse["C"] > 2.0 * rmse["A"]
+
+
+def test_same_seed_same_numbers_other_seed_other_noise(l_traj):
+    runs = [simulate(WORKING, l_traj, make_controller("aft-pd", WORKING), case="C", seed=s,
+                     duration=4.0) for s in (3, 3, 4)]
+    assert np.array_equal(runs[0].theta, runs[1].theta)
+    assert runs[0].metrics.to_dict() == runs[1].metrics.to_dict()
+    assert not np.array_equal(runs[0].theta, runs[2].theta)
+
+
+def test_result_series_and_to_dict(l_traj):
+    r = simulate(WORKING, l_traj, make_controller("aft-pd", WORKING), duration=1.0)
+    n = len(r.t)
+    assert n == 1001 and all(len(getattr(r, k)) == n for k in r._SERIES)
+    assert set(r.gains) == {"kp_x", "kp_y", "kp_theta", "kd_x", "kd_y", "kd_theta"}
+    assert np.all((r.k >= 0) & (r.k <= 1))
+    d = r.to_dict(series=True, every=100)
+    assert len(d["series"]["t"]) == 11 and "kp_theta" in d["series"]
+    json.dumps(d)                                         # plain JSON types only
+
+
+def test_batch_equals_scalar_loop_candidate_by_candidate():
+    rng = np.random.default_rng(0)
+    gains = rng.uniform(0, 2, (3, 6))
+    gains[:, 1::2] *= 0.05
+    t, theta = step_responses(CFG, gains, duration=1.5)
+    for g, th in zip(gains, theta):
+        rec = simulate_step(CFG, PSOPD.from_config(CFG, gains=g), duration=1.5)
+        np.testing.assert_allclose(rec.series["theta"], th, rtol=0, atol=1e-12)
+    assert t[-1] == pytest.approx(1.5, abs=1e-12)
+
+
+def _cli(argv):
+    from wmr_design.cli import main
+
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = main(argv)
+    return rc, buf.getvalue()
+
+
+def test_cli_simulate_json_keys(monkeypatch):
+    import wmr_design.experiments.pso_tuning as pt
+
+    monkeypatch.setattr(pt, "tuned_gains", lambda cfg, seed=None: ((1.3, 0.008),) * 3)
+    rc, out = _cli(["simulate", "--controller", "pso-pd", "--case", "A", "--json"])
+    assert rc == 0
+    d = json.loads(out)
+    for key in ("e_x", "e_y", "e_theta"):
+        assert set(d[key]) == {"ame", "rmse"} and all(v >= 0 for v in d[key].values())
+    assert isinstance(d["reached_goal"], bool) and d["duration_s"] > 30
+
+
+def test_cli_step_json_keys():
+    rc, out = _cli(["step", "--controller", "aft-pd", "--json"])
+    assert rc == 0
+    d = json.loads(out)
+    assert {"overshoot", "rise_time", "steady_state_error"} <= set(d)
+    assert 0 < d["rise_time"] < CFG.sim.step_duration
