@@ -102,7 +102,9 @@ def test_aft_pd_adapts_within_bounds_and_resets_reproducibly():
     for i, (kp, kd) in enumerate(ctl.gains):
         assert rec["kp"][i] == kp and rec["kd"][i] == kd
         assert 0.5 * CFG.hlc.pd_x.kp * 0.9 < kp < 1.5 * CFG.hlc.pd_theta.kp * 1.1
+    record = ctl.last
     ctl.reset()
+    assert ctl.last is record and record.delta_omega == 0.0   # cleared in place
     assert ctl.centers["kp_x"] == (0.0, 0.5, 1.0)
     again = [ctl.step(p, r) for p, r in zip(poses, refs)]
     assert again == first

@@ -59,11 +59,17 @@ class HLCRecord:
                  "kp", "kd")
 
     def __init__(self) -> None:
+        self.kp = [0.0, 0.0, 0.0]   #: k_p of PD_x, PD_y, PD_theta
+        self.kd = [0.0, 0.0, 0.0]   #: k_D of PD_x, PD_y, PD_theta
+        self.clear()
+
+    def clear(self) -> None:
+        """Zero every field in place (references to this record stay valid)."""
         self.e_x = self.e_y = self.e_theta = 0.0
         self.u_x = self.u_y = self.u_theta = 0.0
         self.k = self.delta_omega = 0.0
-        self.kp = [0.0, 0.0, 0.0]   #: k_p of PD_x, PD_y, PD_theta
-        self.kd = [0.0, 0.0, 0.0]   #: k_D of PD_x, PD_y, PD_theta
+        self.kp[:] = (0.0, 0.0, 0.0)
+        self.kd[:] = (0.0, 0.0, 0.0)
 
     def to_dict(self) -> dict:
         """A copy as a plain dict."""
@@ -162,7 +168,7 @@ class _Tracker:
     def reset(self) -> None:
         """Forget all state (past errors, adapted centres, counters)."""
         self.fusion.reset()
-        self.last = HLCRecord()
+        self.last.clear()
 
     def _common_dict(self) -> dict:
         return {"type": self.kind, "sample_time": self.dt,

@@ -48,6 +48,10 @@ class LLCRecord:
     __slots__ = ("target_l", "target_r", "e_offset", "delta", "e_l", "e_r", "pwm_l", "pwm_r")
 
     def __init__(self) -> None:
+        self.clear()
+
+    def clear(self) -> None:
+        """Zero every field in place (references to this record stay valid)."""
         self.target_l = self.target_r = 0.0
         self.e_offset = self.delta = 0.0
         self.e_l = self.e_r = 0.0
@@ -111,7 +115,7 @@ class LowLevelController:
         self.pi_left.reset()
         self.pi_right.reset()
         self.pi_offset.reset()
-        self.last = LLCRecord()
+        self.last.clear()
 
     def step(self, v: float, omega: float, n_l: float, n_r: float):
         """One 1 ms sample.
