@@ -428,7 +428,13 @@ class LowLevelSettings(_Checked):
         Run PI_offset (eq 25-26); Table 6 compares both.
     offset_limit : float
         |Delta omega_wh| of eq 26 is saturated to this wheel speed [rad/s]
-        (assumed: about half the TT motor's 20.9 rad/s no-load speed).
+        (assumed: about half the TT motor's 20.9 rad/s no-load speed); "error"
+        mode only, in "pwm" mode the offset is limited to the PWM range.
+    offset_output : str
+        Where PI_offset's output enters (runtime.llc): "error" adds it to the wheel
+        errors as eq 26 is printed (then it passes through PI_left/PI_right);
+        "pwm" adds it to their PWM outputs, the reading under which the Table 5
+        gains have the wheel PIs' units (PWM counts per rad/s).
     """
 
     sample_time: float = _num(1.0e-3, "T_s [s], paper section 3.1", gt=0)
@@ -437,6 +443,13 @@ class LowLevelSettings(_Checked):
     pi_offset: PIGains = field(default_factory=lambda: PIGains(kp=6.668, ki=4.153e4))
     use_offset: bool = True
     offset_limit: float = _num(10.0, "|Delta omega_wh| limit [rad/s]", gt=0)
+    offset_output: str = "error"
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.offset_output not in ("error", "pwm"):
+            raise ConfigError(f"offset_output: expected 'error' or 'pwm', "
+                              f"got {self.offset_output!r}")
 
 
 @dataclass(frozen=True)
