@@ -53,12 +53,12 @@ class Fig16Result:
                               ("(a) fixed k = 0.5", "(b) adaptive k")):
             p = r.path
             ax.plot(p[:, 0], p[:, 1], "k--", lw=1, label="path")
-            ax.plot(r.x, r.y, lw=1.2, label="robot")
+            ax.plot(r.x[::10], r.y[::10], lw=1.2, label="robot")
             ax.plot(r.x[0], r.y[0], "go", ms=4, label="displaced start")
             ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal", title=tag)
             ax.legend(fontsize=8)
         for r, label in ((self.fixed, "fixed k = 0.5"), (self.adaptive, "adaptive k")):
-            axes[2].plot(r.t, r.distance, lw=0.9, label=label)
+            axes[2].plot(r.t[::10], r.distance[::10], lw=0.9, label=label)
         axes[2].set(xlabel="t [s]", ylabel="distance from path [m]", title="distance from the path")
         axes[2].legend(fontsize=8)
         fig.tight_layout()

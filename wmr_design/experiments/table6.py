@@ -77,8 +77,10 @@ class Table6Result:
         figs = {}
         for name, run in (("fig13", self.without), ("fig14", self.with_offset)):
             fig, ax = plt.subplots(figsize=(7, 3.6))
-            ax.plot(run.t, run.n_r, lw=0.8, label="N_r (encoder estimate)")
-            ax.plot(run.t, run.n_l, lw=0.8, label="N_l (encoder estimate)")
+            ax.plot(run.t[::5], run.n_r[::5], lw=0.6, label="N_r (encoder estimate)")
+            ax.plot(run.t[::5], run.n_l[::5], lw=0.6, label="N_l (encoder estimate)")
+            ax.plot(run.t, run.omega_r, lw=1.0, label="omega_r (true)")
+            ax.plot(run.t, run.omega_l, lw=1.0, label="omega_l (true)")
             ax.axhline(self.wheel_speed, color="k", ls=":", lw=0.8, label="command")
             ax.set(xlabel="t [s]", ylabel="wheel speed [rad/s]",
                    title=f"Right and left motor velocity, {run.label}")
@@ -87,7 +89,7 @@ class Table6Result:
             figs[name] = fig
         fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), sharey=True)
         for ax, run, tag in zip(axes, (self.without, self.with_offset), "ab"):
-            ax.plot(run.t, run.n_l - run.n_r, lw=0.7, label="N_l - N_r (encoders)")
+            ax.plot(run.t[::5], (run.n_l - run.n_r)[::5], lw=0.6, label="N_l - N_r (encoders)")
             ax.plot(run.t, run.omega_l - run.omega_r, lw=0.9, label="true difference")
             ax.set(xlabel="t [s]", title=f"({tag}) {run.label}")
             ax.legend(fontsize=8)

@@ -50,7 +50,8 @@ class Table8Result:
         return {"seed": self.seed, "rows": rows}
 
     def plot(self) -> dict[str, Any]:
-        """Fig 19 (trajectories) and Figs 20-22 (e_x, e_y, e_theta), one panel per case."""
+        """Fig 19 (trajectories) and Figs 20-22 (e_x, e_y, e_theta), one panel per case
+        (every 10th sample drawn)."""
         import matplotlib.pyplot as plt
 
         controllers = list(dict.fromkeys(c for c, _ in self.runs))
@@ -61,7 +62,7 @@ class Table8Result:
             ax.plot(first.path[:, 0], first.path[:, 1], "k--", lw=1, label="path")
             for c in controllers:
                 r = self.runs[(c, case)]
-                ax.plot(r.x, r.y, lw=1.0, label=LABELS[c])
+                ax.plot(r.x[::10], r.y[::10], lw=1.0, label=LABELS[c])
             ax.set(xlabel="x [m]", ylabel="y [m]", aspect="equal", title=f"case {case}")
             ax.legend(fontsize=7)
         fig.tight_layout()
@@ -72,7 +73,7 @@ class Table8Result:
             for ax, case in zip(axes, CASES):
                 for c in controllers:
                     r = self.runs[(c, case)]
-                    ax.plot(r.t, getattr(r, attr), lw=0.7, label=LABELS[c])
+                    ax.plot(r.t[::10], getattr(r, attr)[::10], lw=0.7, label=LABELS[c])
                 ax.set(ylabel=f"{attr} [{unit}]", title=f"case {case}")
                 ax.legend(fontsize=7, loc="upper right")
             axes[-1].set_xlabel("t [s]")

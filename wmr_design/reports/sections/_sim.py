@@ -24,8 +24,8 @@ def how(config: Config, seed: int) -> str:
 
 
 def quick_pso(settings: PSOSettings) -> PSOSettings:
-    """The reduced swarm of ``report --quick`` (8 particles x 6 iterations)."""
-    return dataclasses.replace(settings, n_particles=8, n_iterations=6)
+    """The reduced swarm of ``report --quick`` (6 particles x 4 iterations)."""
+    return dataclasses.replace(settings, n_particles=6, n_iterations=4)
 
 
 @lru_cache(maxsize=4)
@@ -42,3 +42,7 @@ def trajectory(config: Config, scenario: Any) -> Any:
     from ...experiments.scenario import default_trajectory
 
     return default_trajectory(config, scenario)
+
+
+#: Run length of the path runs in ``report --quick`` [s] (the start of the path only).
+QUICK_DURATION = 4.0

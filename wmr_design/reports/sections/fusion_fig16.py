@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import how, trajectory
+from ._sim import QUICK_DURATION, how, trajectory
 
 TITLE = "Fig 16: displaced start, fixed k = 0.5 vs adaptive fusion"
 
@@ -13,7 +13,7 @@ def build(ctx: ReportContext) -> Section:
 
     cfg = ctx.config
     res = fig16(cfg, seed=ctx.seed, trajectory=trajectory(cfg, ctx.scenario),
-                duration=8.0 if ctx.quick else None)
+                duration=QUICK_DURATION if ctx.quick else None)
     d = res.to_dict()
     rows = [[name, d[key]["time_to_return"] if d[key]["time_to_return"] is not None else "never",
              d[key]["mean_distance"], d[key]["final_distance"]]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import how, pso, trajectory
+from ._sim import QUICK_DURATION, how, pso, trajectory
 
 TITLE = "Table 8 and Figs 19-22: path tracking, cases A, B, C"
 
@@ -15,7 +15,7 @@ def build(ctx: ReportContext) -> Section:
     cfg = ctx.config
     traj = trajectory(cfg, ctx.scenario)
     res = table8(cfg, pso_gains=pso(cfg, ctx.seed, ctx.quick).gains, seed=ctx.seed,
-                 trajectory=traj, **({"duration": 8.0} if ctx.quick else {}))
+                 trajectory=traj, duration=QUICK_DURATION if ctx.quick else None)
     rows = []
     for (ctrl, case), r in res.runs.items():
         m = r.metrics
