@@ -212,7 +212,12 @@ def build_report(out_dir: str | Path, *, quick: bool = False, seed: int = 0, pro
         if out.exists():
             old = out.with_name(f".{out.name}.old-{os.getpid()}")
             out.rename(old)
-        tmp.rename(out)
+        try:
+            tmp.rename(out)
+        except BaseException:
+            if old is not None:
+                old.rename(out)  # put the previous report back
+            raise
         if old is not None:
             shutil.rmtree(old)
     except BaseException:
