@@ -82,10 +82,10 @@ def test_quantized_bounded_pwm_and_bounded_state():
 
 def test_closed_loop_wheels_reach_their_targets():
     """Two first-order wheels (different gains, as the left and right motors differ)
-    under the LLC settle at the eq 4 targets, without and with the offset PI.  The
-    offset PI here has small gains: in series with the wheel PIs the Table 5 pair
-    (k_I T_s = 41.5 per sample) is far too fast for this 50 ms wheel and oscillates
-    between its limits."""
+    under the LLC settle at the eq 4 targets, without and with the offset PI in its
+    default "error" mode (eq 26 as printed).  That offset PI has small gains here: in
+    series with the wheel PIs the Table 5 pair (k_I T_s = 41.5 per sample) is far too
+    fast for this 50 ms wheel and oscillates between its limits (see the "pwm" mode)."""
     slow_offset = dataclasses.replace(CFG.llc, pi_offset=PIGains(kp=0.5, ki=100.0))
     for llc in (LowLevelController(dataclasses.replace(CFG.llc, use_offset=False), CFG.geometry,
                                    quantize=False),
@@ -112,3 +112,43 @@ def test_numpy_scalar_inputs_leave_plain_float_state():
     llc = LowLevelController.from_config(CFG, quantize=False)
     llc.step(np.float64(0.05), np.float64(0.1), np.float64(1.0), np.float64(1.2))
     assert all(type(pi.integral) is float for pi in (llc.pi_left, llc.pi_right, llc.pi_offset))
+
+
+PWM_MODE = dataclasses.replace(CFG.llc, offset_output="pwm")
+
+
+def test_pwm_mode_first_step_hand_computed_and_sign():
+    llc = LowLevelController(PWM_MODE, CFG.geometry, quantize=False)
+    v, w, nl, nr, dt = 0.06, 0.02, 1.8, 1.9, 1e-3
+    wl, wr = (v - L * w) / R, (v + L * w) / R
+    e_off = 2 * L / R * w + (nl - nr)
+    delta = (6.668 + 4.153e4 * dt) * e_off
+    pl = (21.283 + 1.483e4 * dt) * (wl - nl) - delta
+    pr = (22.655 + 1.434e4 * dt) * (wr - nr) + delta
+    assert llc.step(v, w, nl, nr) == pytest.approx((pl, pr), abs=1e-9)
+    turn = LowLevelController(PWM_MODE, CFG.geometry, quantize=False)
+    turn.step(0.0, 0.5, 0.0, 0.0)
+    pl, pr = turn.step(0.0, 0.5, 0.0, 0.0)
+    assert turn.last.delta > 0.0 and pr > 0.0 > pl and max(abs(pl), abs(pr)) <= 255
+
+
+def test_pwm_mode_with_table5_gains_synchronises_the_wheels():
+    """With the offset at the PWM outputs the Table 5 PI_offset gains settle on the
+    first-order wheels of the test above, and the straight-run wheel-speed difference
+    is smaller than without PI_offset."""
+    rms = {}
+    for name, llc_settings in (("with", PWM_MODE),
+                               ("without", dataclasses.replace(CFG.llc, use_offset=False))):
+        llc = LowLevelController(llc_settings, CFG.geometry, quantize=False)
+        nl = nr = 0.0
+        diff = []
+        for _ in range(3000):
+            pl, pr = llc.step(1.8 * R, 0.0, nl, nr)
+            nl += 1e-3 / 0.05 * (0.082 * pl - nl)
+            nr += 1e-3 / 0.05 * (0.078 * pr - nr)
+            diff.append(nl - nr)
+        assert nl == pytest.approx(1.8, abs=1e-3) and nr == pytest.approx(1.8, abs=1e-3)
+        rms[name] = float(np.sqrt(np.mean(np.square(diff))))
+    assert rms["with"] < rms["without"]
+    copy = LowLevelController.from_dict(LowLevelController(PWM_MODE, CFG.geometry).to_dict())
+    assert copy.offset_pwm and copy.to_dict()["offset_output"] == "pwm"

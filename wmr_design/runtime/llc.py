@@ -28,6 +28,22 @@ speeds N_l, N_r [rad/s]:
    the sign of a PWM value is the H-bridge direction.  With ``quantize`` the PWM
    is rounded to an integer as the MCU's 8-bit timer takes it.
 
+Where the offset enters (``LowLevelSettings.offset_output``):
+
+``"error"`` (default, eq 26 as printed)
+    Delta omega_wh [rad/s] is added to the wheel errors, so it passes through
+    PI_left/PI_right: PI_offset then has dimensionless gains and sits in series
+    with the wheel PIs (two integrators on the wheel-speed difference).  With the
+    Table 5 pair (k_I T_s = 41.5 per sample) this loop is far too fast for a
+    wheel with a mechanical time constant of tens of ms and oscillates between
+    its limits.
+``"pwm"``
+    Delta [PWM counts] is added to the PI outputs with the same signs,
+    pwm_l = PI_left(omega_l - N_l) - Delta, pwm_r = PI_right(omega_r - N_r) + Delta,
+    then saturated to +-pwm_max.  PI_offset's gains then have the wheel PIs'
+    units (PWM counts per rad/s), which is what the magnitudes of Table 5 (all
+    three tuned by Ziegler-Nichols on the same motors) suggest.
+
 Written to be ported to an 8-bit MCU: plain float arithmetic, constants
 precomputed, no allocation in :meth:`LowLevelController.step` (the diagnostics
 record is updated in place), bounded state (two clamped integrals and the
@@ -95,7 +111,9 @@ class LowLevelController:
         self.use_offset = bool(llc.use_offset)
         self.pi_left = PI(llc.pi_left.kp, llc.pi_left.ki, dt, pwm_max)
         self.pi_right = PI(llc.pi_right.kp, llc.pi_right.ki, dt, pwm_max)
-        self.pi_offset = PI(llc.pi_offset.kp, llc.pi_offset.ki, dt, llc.offset_limit)
+        self.offset_pwm = llc.offset_output == "pwm"
+        self.pi_offset = PI(llc.pi_offset.kp, llc.pi_offset.ki, dt,
+                            pwm_max if self.offset_pwm else llc.offset_limit)
         r = geometry.wheel_radius
         self._inv_r = 1.0 / r
         self._l_over_r = geometry.half_track / r
@@ -147,10 +165,19 @@ class LowLevelController:
         else:
             e_off = 0.0
             delta = 0.0
-        e_l = (wl - n_l) - delta                            # eq 26
-        e_r = (wr - n_r) + delta
-        pl = self.pi_left.step(e_l)
-        pr = self.pi_right.step(e_r)
+        if self.offset_pwm:
+            e_l = wl - n_l
+            e_r = wr - n_r
+            lim = self.pwm_max
+            pl = self.pi_left.step(e_l) - delta
+            pr = self.pi_right.step(e_r) + delta
+            pl = lim if pl > lim else (-lim if pl < -lim else pl)
+            pr = lim if pr > lim else (-lim if pr < -lim else pr)
+        else:
+            e_l = (wl - n_l) - delta                        # eq 26
+            e_r = (wr - n_r) + delta
+            pl = self.pi_left.step(e_l)
+            pr = self.pi_right.step(e_r)
         if self.quantize:
             pl = round(pl)
             pr = round(pr)
@@ -173,6 +200,7 @@ class LowLevelController:
                 "pi_right": {"kp": s.pi_right.kp, "ki": s.pi_right.ki},
                 "pi_offset": {"kp": s.pi_offset.kp, "ki": s.pi_offset.ki},
                 "use_offset": self.use_offset, "offset_limit": s.offset_limit,
+                "offset_output": s.offset_output,
                 "wheel_radius": self.geometry.wheel_radius,
                 "track_width": self.geometry.track_width,
                 "pwm_max": self.pwm_max, "quantize": self.quantize}
@@ -182,7 +210,8 @@ class LowLevelController:
         """Inverse of :meth:`to_dict`."""
         from ..config import Geometry, LowLevelSettings, from_dict as settings_from_dict
 
-        keys = ("sample_time", "pi_left", "pi_right", "pi_offset", "use_offset", "offset_limit")
+        keys = ("sample_time", "pi_left", "pi_right", "pi_offset", "use_offset", "offset_limit",
+                "offset_output")
         llc = settings_from_dict(LowLevelSettings, {k: data[k] for k in keys if k in data})
         geom = settings_from_dict(Geometry, {k: data[k] for k in ("wheel_radius", "track_width")
                                              if k in data})
