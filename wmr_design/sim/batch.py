@@ -144,6 +144,9 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
     n_steps = int(round(duration / dt)) + 1
     hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
     hl, llc, geo = config.hlc, config.llc, config.geometry
+    if getattr(llc, "offset_output", "error") != "error":
+        raise SimulationError(f"llc.offset_output = {llc.offset_output!r}: the batched simulation "
+                              "mirrors the 'error' form of eq 26 only; use the scalar loop")
     adaptive = hl.adaptive_fusion if adaptive_fusion is None else adaptive_fusion
     tuner = FuzzyGainTuner(K_RULES) if adaptive else None
     inv_scale = 1.0 / hl.fuzzy.fusion_error_scale
@@ -191,7 +194,7 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
     ang_l, ang_r = np.zeros(n), np.zeros(n)
     prev_l, prev_r = np.zeros(n), np.zeros(n)
     cnt_l, cnt_r = np.zeros(n), np.zeros(n)
-    hist_l, hist_r = np.zeros((window, n)), np.zeros((window, n))
+    hist_l, hist_r = [np.zeros(n)] * window, [np.zeros(n)] * window
     n_l, n_r = np.zeros(n), np.zeros(n)
     prev_e = None
     v_cmd, w_cmd = np.zeros(n), np.zeros(n)
@@ -248,7 +251,7 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
         d_l, d_r = cl - cnt_l, cr - cnt_r
         cnt_l, cnt_r = cl, cr
         i = k % window
-        old_l, old_r = hist_l[i].copy(), hist_r[i].copy()
+        old_l, old_r = hist_l[i], hist_r[i]
         hist_l[i], hist_r[i] = cl, cr
         filled = min(k + 1, window)
         if k + 1 <= window:
@@ -256,15 +259,14 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
         scale = enc.rad_per_count / (filled * dt)
         n_l, n_r = (cl - old_l) * scale, (cr - old_r) * scale
         ds, dth = (d_r + d_l) * ds_pc, (d_r - d_l) * dth_pc         # PoseEstimator.update
-        moved = (d_l != 0) | (d_r != 0)
         am = est_th + 0.5 * dth
-        est_x = np.where(moved, est_x + ds * np.cos(am), est_x)
-        est_y = np.where(moved, est_y + ds * np.sin(am), est_y)
-        est_th = np.where(moved, _wrap_sensor(est_th + dth), est_th)
+        est_x = est_x + ds * np.cos(am)          # exact no-op where no count changed (ds = 0)
+        est_y = est_y + ds * np.sin(am)
+        est_th = np.where((d_l != 0) | (d_r != 0), _wrap_sensor(est_th + dth), est_th)
         ao = odo_th + 0.5 * dth
-        odo_x = np.where(moved, odo_x + ds * np.cos(ao), odo_x)
-        odo_y = np.where(moved, odo_y + ds * np.sin(ao), odo_y)
-        odo_th = np.where(moved, odo_th + dth, odo_th)
+        odo_x = odo_x + ds * np.cos(ao)
+        odo_y = odo_y + ds * np.sin(ao)
+        odo_th = odo_th + dth
     if not np.all(np.isfinite(state)):
         raise SimulationError("a candidate's simulated state became NaN or inf")
     return np.arange(n_steps) * dt, np.unwrap(theta, axis=1)
