@@ -99,7 +99,8 @@ class VirtualRobot:
     camera : bool
         Serve the MJPEG camera (False for link-only tests).
     max_catch_up : int
-        Most LLC samples run in one wake-up (default 20: 20 ms of simulated time).
+        Most LLC samples run in one wake-up (default 100: 100 ms of simulated time,
+        about 3 ms of computation).
     log_path : path, optional
         CSV of the true state (t, x, y, theta, omega_l, omega_r, pwm_l, pwm_r) every
         ``log_every`` samples, flushed every 100 ms.
@@ -114,7 +115,7 @@ class VirtualRobot:
     """
 
     def __init__(self, config: Config, scenario: Scenario, *, camera: bool = True,
-                 max_catch_up: int = 20, log_path: str | Path | None = None,
+                 max_catch_up: int = 100, log_path: str | Path | None = None,
                  log_every: int = 10) -> None:
         from ..models.robot import robot_model
         from ..sim.plant import Plant
