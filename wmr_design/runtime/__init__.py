@@ -3,19 +3,17 @@
 Never imports casadi, control, scipy, matplotlib or cv2 (a test checks it in a
 fresh interpreter).
 
-=====================  ==============================================================
-:class:`PD`            eq 6, discrete PD with explicit state
-:class:`PI`            eq 24, saturated, conditional-integration anti-windup
-:func:`tracking_error` eq 5 in the robot's frame, angle wrapped
-:class:`ReferenceSelector`  nearest / timed reference q_d from a trajectory
-:class:`FuzzyGainTuner`     Tables 2-4, eq 11-14 (zero-order Sugeno)
-:class:`RecursiveLeastSquares`  eq 15-20 with forgetting; :func:`batch_least_squares`
-:class:`FuzzyTunedPD`  one AFT-PD loop (fuzzy gains, LS-adapted centres)
-:class:`Fusion`        eq 21-23 (fixed or Table 4 weight)
-:class:`FixedPD`, :class:`AFTPD`, :class:`PSOPD`  high-level controllers -> :class:`Command`
-:class:`LowLevelController`  eq 4, 24-26 (PI_left, PI_right, PI_offset)
-:func:`load_controller`, :func:`save_controller`  TOML controller files
-=====================  ==============================================================
+- :class:`PD` (eq 6) and :class:`PI` (eq 24, saturated, anti-windup)
+- :func:`tracking_error` (eq 5 in the robot's frame), :func:`wrap_angle`
+- :class:`ReferenceSelector` ("nearest" / "timed") -> :class:`Reference`
+- :class:`FuzzyGainTuner` with :data:`KP_RULES`, :data:`KD_RULES`, :data:`K_RULES` (Tables 2-4,
+  eq 11-14)
+- :class:`RecursiveLeastSquares`, :func:`batch_least_squares` (eq 15-20)
+- :class:`FuzzyTunedPD`: one AFT-PD loop (fuzzy gains, LS-adapted centres)
+- :class:`Fusion` (eq 21-23)
+- :class:`FixedPD`, :class:`AFTPD`, :class:`PSOPD`: high-level controllers -> :class:`Command`
+- :class:`LowLevelController` (eq 4, 24-26: PI_left, PI_right, PI_offset)
+- :func:`load_controller`, :func:`save_controller`: TOML controller files
 """
 
 from .export import ControllerFileError, load_controller, save_controller

@@ -21,6 +21,12 @@ k in [0, 1] comes from the Table 4 tuner on (e_x, e_y), normalised by
 paper fixes the M centre at 0.5; the tuner is not LS-adapted), or is a constant
 (0.5 for the paper's Fig 16(a) baseline).
 
+A consequence of Table 4 worth knowing: on the path's neighbourhood (e_x ~ 0) the
+cells (ZE, ZE) and (ZE, PS) are S, so k = 0 for |e_y| < fusion_error_scale / 2
+and only the orientation is corrected there: a robot parallel to the path at
+such an offset stays at it (with the default 0.05 m it settles near 0.025 m; a
+closed-loop test shows it).  The band scales with ``fusion_error_scale``.
+
 Examples
 --------
 >>> f = Fusion(k=0.5)
