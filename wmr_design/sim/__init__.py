@@ -8,5 +8,6 @@ Modules (imported on demand):
 - :mod:`wmr_design.sim.result`        :class:`SimulationResult`
 - :mod:`wmr_design.sim.closed_loop`   the simulation loop
 - :mod:`wmr_design.sim.batch`         the PSO swarm simulated together
+- :mod:`wmr_design.sim.probes`        records the AFT-PD's LS-adapted centres during a run
 - :mod:`wmr_design.sim.commands`      ``wmr-design simulate`` and ``wmr-design step``
 """
