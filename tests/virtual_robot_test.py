@@ -157,7 +157,7 @@ def test_real_time_link_and_byte_pacing(live_robot):
         dt = (client.telemetry.mcu_time - t0) * 1e-6
         c = client.counters
     assert 0.8 < dt < 1.3
-    assert c.bad == 0 and c.missing == 0
+    assert c.bad <= 1 and c.missing == 0  # a frame's tail may precede the first delimiter
     st = live_robot.stats.to_dict()
     assert st["steps"] > 0 and st["wake_ms_median"] < 5.0
 

@@ -4,10 +4,15 @@
 :class:`cv2.VideoCapture` and keeps only the newest (a live stream must be read
 as fast as it arrives, or OpenCV's buffer adds latency); each frame carries the
 :func:`time.monotonic` time it was received.
+
+FFmpeg's own log lines (e.g. "Stream ends prematurely" when a stream closes) are
+silenced by setting ``OPENCV_FFMPEG_LOGLEVEL=0`` unless the environment sets it,
+so a run ends with one line saying why; set it to 16 (AV_LOG_ERROR) to see them.
 """
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 
@@ -37,6 +42,7 @@ class CameraSource:
     """
 
     def __init__(self, source: str, timeout: float = 10.0) -> None:
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "0")  # read when FFmpeg is first used
         import cv2
 
         self.source = source
