@@ -29,7 +29,8 @@ from wmr_design.runtime import (AFTPD, KP_RULES, PSOPD, FixedPD, FuzzyGainTuner,
 CFG = Config()
 N = 1000
 RNG = np.random.default_rng(0)
-POSES = [tuple(p) for p in (np.cumsum(RNG.normal(0, 1e-4, (N, 3)), axis=0) + (0.0, 0.02, 0.1)).tolist()]
+_WALK = np.cumsum(RNG.normal(0, 1e-4, (N, 3)), axis=0) + (0.0, 0.02, 0.1)
+POSES = [tuple(p) for p in _WALK.tolist()]
 REF = Reference(0.0, 0.0, 0.0, 0.1, 0.05)
 
 

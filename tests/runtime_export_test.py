@@ -87,7 +87,18 @@ for ctl in (rt.load_controller({str(tmp_path / 'aft.toml')!r}), rt.FixedPD.from_
             rt.PSOPD.from_config(cfg, online=True)):
     ctl.step((0.01, 0.02, 0.1), ref)
 rt.LowLevelController.from_config(cfg).step(0.1, 0.1, 0.0, 0.0)
-print(json.dumps([m for m in ("casadi", "control", "scipy", "matplotlib", "cv2") if m in sys.modules]))
+heavy = ("casadi", "control", "scipy", "matplotlib", "cv2")
+print(json.dumps([m for m in heavy if m in sys.modules]))
 """
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+
+
+def test_speed_corrected_file_round_trip(tmp_path):
+    from wmr_design.runtime import SpeedCorrected
+
+    ctl = SpeedCorrected(PSOPD.from_config(CFG, gains=[0.4, 0.0, 1.2, 0.1, 1.9, 0.02]))
+    save_controller(ctl, tmp_path / "s.toml")
+    loaded = load_controller(tmp_path / "s.toml")
+    assert isinstance(loaded, SpeedCorrected) and loaded.to_dict() == ctl.to_dict()
+    assert _drive(loaded, 20) == _drive(ctl, 20)

@@ -131,7 +131,8 @@ def test_agrees_with_simpful_zero_order_sugeno(name):
 
 @pytest.mark.parametrize("rules, centers, match", [
     (KP_RULES[:4], (0, 0.5, 1), "5 x 5"),
-    ([list(r) for r in KP_RULES[:4]] + [["S", "S", "X", "S", "S"]], (0, 0.5, 1), r"rules\[4\]\[2\]"),
+    ([list(r) for r in KP_RULES[:4]] + [["S", "S", "X", "S", "S"]], (0, 0.5, 1),
+     r"rules\[4\]\[2\]"),
     (KP_RULES, (0, 1), "centers"),
     (KP_RULES, (0, float("nan"), 1), "centers"),
 ])

@@ -37,7 +37,8 @@ def test_fixed_pd_hand_computed_two_steps():
     p1, p2 = (1.05, 1.98, 0.5), (1.04, 1.99, 0.45)
     e1, e2 = _eq5(p1, ref), _eq5(p2, ref)
     u1 = [k * e for k, e in zip((1.0, 2.0, 3.0), e1)]                    # first step: de = 0
-    u2 = [k * e + kd * (e - ep) / 0.01 for k, kd, e, ep in zip((1, 2, 3), (0.01, 0.02, 0.03), e2, e1)]
+    u2 = [k * e + kd * (e - ep) / 0.01
+          for k, kd, e, ep in zip((1, 2, 3), (0.01, 0.02, 0.03), e2, e1)]
     for pose, u in ((p1, u1), (p2, u2)):
         cmd = ctl.step(pose, ref)
         dw = 0.25 * (u[0] + u[1]) + 0.75 * u[2]
@@ -122,7 +123,8 @@ def test_pso_pd_offline_is_fixed_gains():
     a = PSOPD.from_config(CFG, gains=gains)
     b = FixedPD.from_config(CFG, gains=gains)
     poses, refs = _random_sequence()
-    assert [a.step(p, r) for p, r in zip(poses, refs)] == [b.step(p, r) for p, r in zip(poses, refs)]
+    first = [a.step(p, r) for p, r in zip(poses, refs)]
+    assert first == [b.step(p, r) for p, r in zip(poses, refs)]
     assert a.retunes == 0
 
 
@@ -162,7 +164,8 @@ def test_prediction_matches_a_scalar_simulation():
             r = Reference(xd, yd, thd, ref.v, ref.omega)
             cmd = ctl.step((x, y, th), r)
             total += ctl.last.e_x ** 2 + ctl.last.e_y ** 2 + ctl.last.e_theta ** 2
-            x, y, th = x + ref.v * math.cos(th) * h, y + ref.v * math.sin(th) * h, th + cmd.omega * h
+            x, y, th = (x + ref.v * math.cos(th) * h, y + ref.v * math.sin(th) * h,
+                        th + cmd.omega * h)
             xd, yd, thd = (xd + ref.v * math.cos(thd) * h, yd + ref.v * math.sin(thd) * h,
                            thd + ref.omega * h)
         assert c == pytest.approx(total / steps, abs=1e-12)
@@ -183,7 +186,8 @@ def test_dict_round_trip_gives_identical_commands(make):
     a.reset()
     c = type(a).from_dict(a.to_dict())
     a2 = make()
-    assert [a2.step(p, r) for p, r in zip(poses, refs)] == [c.step(p, r) for p, r in zip(poses, refs)]
+    fresh = [a2.step(p, r) for p, r in zip(poses, refs)]
+    assert fresh == [c.step(p, r) for p, r in zip(poses, refs)]
     assert b.to_dict()["type"] == a.to_dict()["type"]
 
 
@@ -196,3 +200,35 @@ def test_numpy_scalar_inputs_leave_plain_float_state():
     loop = ctl.loop_theta
     assert all(type(v) is float for v in loop.adapter_p.rls.theta + loop.tuner_d.centers)
     assert type(loop.pd.previous) is float
+
+
+def test_speed_corrected_variant_removes_the_along_track_lag():
+    """With the timed reference a robot that starts 0.1 m behind keeps that lag under the
+    paper-faithful v = v_D and closes it with SpeedCorrected (v = v_D - u_x)."""
+    from types import SimpleNamespace
+
+    from wmr_design.runtime import ReferenceSelector, SpeedCorrected
+
+    s = np.arange(0.0, 4.0, 1e-3)
+    traj = SimpleNamespace(t=s / 0.1, x=s, y=0 * s, theta=0 * s, v=0 * s + 0.1, omega=0 * s)
+    lag = {}
+    for name, ctl in (("faithful", FixedPD.from_config(CFG, adaptive_fusion=False)),
+                      ("speed", SpeedCorrected(FixedPD.from_config(CFG, adaptive_fusion=False)))):
+        sel = ReferenceSelector(traj, mode="timed")
+        x, y, th, dt = -0.1, 0.0, 0.0, 0.01       # 0.1 m behind q_d(0) = (0, 0)
+        for n in range(1000):
+            ref = sel.select(None, n * dt)
+            cmd = ctl.step((x, y, th), ref)
+            x, y, th = (x + cmd.v * math.cos(th) * dt, y + cmd.v * math.sin(th) * dt,
+                        th + cmd.omega * dt)
+        lag[name] = sel.select(None, 1000 * dt).x - x
+    # u_x also enters omega (eq 21), so the faithful robot wiggles a little: not exactly 0.1
+    assert lag["faithful"] == pytest.approx(0.1, abs=5e-3)
+    assert abs(lag["speed"]) < 1e-3
+    wrapped = SpeedCorrected(AFTPD.from_config(CFG))
+    wrapped.step((0.0, 0.01, 0.0), Reference(0.05, 0.0, 0.0, 0.1, 0.0))
+    assert wrapped.last is wrapped.controller.last
+    copy = SpeedCorrected.from_dict(wrapped.to_dict())
+    assert copy.to_dict()["controller"]["type"] == "aft-pd"
+    with pytest.raises(ControllerError, match="controller"):
+        SpeedCorrected(object())

@@ -48,7 +48,8 @@ def test_pd_angular_wraps_the_difference():
     assert linear.step(-math.pi + 0.1) == pytest.approx(-2 * math.pi + 0.2, abs=1e-9)
 
 
-@pytest.mark.parametrize("kwargs", [dict(kp=-1.0, kd=0.0, dt=0.1), dict(kp=1.0, kd=float("nan"), dt=0.1),
+@pytest.mark.parametrize("kwargs", [dict(kp=-1.0, kd=0.0, dt=0.1),
+                                    dict(kp=1.0, kd=float("nan"), dt=0.1),
                                     dict(kp=1.0, kd=0.0, dt=0.0)])
 def test_pd_rejects_bad_parameters(kwargs):
     with pytest.raises(ControllerError):

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from wmr_design.config import Pose
-from wmr_design.runtime import Reference, ReferenceSelector, TrajectoryError, tracking_error, wrap_angle
+from wmr_design.runtime import (Reference, ReferenceSelector, TrajectoryError, tracking_error,
+                                wrap_angle)
 from runtime_helpers import straight_trajectory
 
 angles = st.floats(-50.0, 50.0, allow_nan=False)

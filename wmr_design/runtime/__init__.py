@@ -11,7 +11,8 @@ fresh interpreter).
 - :class:`RecursiveLeastSquares`, :func:`batch_least_squares` (eq 15-20)
 - :class:`FuzzyTunedPD`: one AFT-PD loop (fuzzy gains, LS-adapted centres)
 - :class:`Fusion` (eq 21-23)
-- :class:`FixedPD`, :class:`AFTPD`, :class:`PSOPD`: high-level controllers -> :class:`Command`
+- :class:`FixedPD`, :class:`AFTPD`, :class:`PSOPD`: high-level controllers -> :class:`Command`;
+  :class:`SpeedCorrected` wraps one to correct v as well
 - :class:`LowLevelController` (eq 4, 24-26: PI_left, PI_right, PI_offset)
 - :func:`load_controller`, :func:`save_controller`: TOML controller files
 """
@@ -20,7 +21,7 @@ from .export import ControllerFileError, load_controller, save_controller
 from .fusion import Fusion, corrected_angular_velocity
 from .fuzzy import K_RULES, KD_RULES, KP_RULES, FuzzyGainTuner
 from .fuzzy_pd import FuzzyTunedPD
-from .hlc import AFTPD, PSOPD, Command, FixedPD, HLCRecord
+from .hlc import AFTPD, PSOPD, Command, FixedPD, HLCRecord, SpeedCorrected
 from .least_squares import (LeastSquaresError, RecursiveLeastSquares, batch_least_squares,
                             project_centers)
 from .llc import LLCRecord, LowLevelController
@@ -33,5 +34,6 @@ __all__ = ["PD", "PI", "ControllerError", "tracking_error", "wrap_angle", "Refer
            "ReferenceSelector", "TrajectoryError", "FuzzyGainTuner", "KP_RULES", "KD_RULES",
            "K_RULES", "RecursiveLeastSquares", "batch_least_squares", "project_centers",
            "LeastSquaresError", "FuzzyTunedPD", "Fusion", "corrected_angular_velocity",
-           "Command", "HLCRecord", "FixedPD", "AFTPD", "PSOPD", "LowLevelController",
-           "LLCRecord", "load_controller", "save_controller", "ControllerFileError"]
+           "Command", "HLCRecord", "FixedPD", "AFTPD", "PSOPD", "SpeedCorrected",
+           "LowLevelController", "LLCRecord", "load_controller", "save_controller",
+           "ControllerFileError"]

@@ -4,7 +4,7 @@ File format (TOML; reading uses the standard library's ``tomllib``)::
 
     format = "wmr-design-controller"
     version = 1
-    type = "aft-pd"          # or "fixed-pd", "pso-pd", "llc"
+    type = "aft-pd"          # or "fixed-pd", "pso-pd", "speed-corrected", "llc"
     sample_time = 0.001
     ...                      # the rest of the controller's to_dict()
 
@@ -28,7 +28,7 @@ import tomllib
 from pathlib import Path
 
 from ..config import ConfigError
-from .hlc import AFTPD, PSOPD, FixedPD
+from .hlc import AFTPD, PSOPD, FixedPD, SpeedCorrected
 from .llc import LowLevelController
 
 __all__ = ["ControllerFileError", "CONTROLLER_TYPES", "controller_from_dict", "controller_to_dict",
@@ -39,7 +39,7 @@ VERSION = 1
 
 #: ``type`` key -> controller class.
 CONTROLLER_TYPES = {"fixed-pd": FixedPD, "pso-pd": PSOPD, "aft-pd": AFTPD,
-                    "llc": LowLevelController}
+                    "speed-corrected": SpeedCorrected, "llc": LowLevelController}
 
 
 class ControllerFileError(ValueError):

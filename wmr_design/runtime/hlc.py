@@ -18,6 +18,11 @@ the command's v is the reference's v_D.
              optionally re-tuned on line every M samples by a small PSO on a
              short-horizon prediction (:mod:`~wmr_design.runtime.prediction`).
 
+``SpeedCorrected(hlc)`` is the clearly named variant that also corrects the speed,
+v = v_D - u_x, with the along-heading error e_x (useful with the "timed" reference;
+in "nearest" mode e_x stays near zero).  The paper-faithful controllers above are
+the default everywhere.
+
 The fusion weight k is adaptive (Table 4 tuner) or fixed, for every controller
 (``HighLevelSettings.adaptive_fusion``).  After each step :attr:`last` holds an
 :class:`HLCRecord` (errors, loop outputs, gains, k, Delta omega_c) for logging; it
@@ -34,7 +39,7 @@ from .fuzzy_pd import FuzzyTunedPD
 from .pd import PD, ControllerError, _check_dt
 from .tracking import tracking_error
 
-__all__ = ["Command", "HLCRecord", "FixedPD", "AFTPD", "PSOPD"]
+__all__ = ["Command", "HLCRecord", "FixedPD", "AFTPD", "PSOPD", "SpeedCorrected"]
 
 
 class Command(NamedTuple):
@@ -270,9 +275,10 @@ class PSOPD(FixedPD):
         a PSO of ``online_particles`` x ``online_iterations`` over [lower, upper]^6
         minimises the predicted cost of
         :func:`~wmr_design.runtime.prediction.predict_tracking_cost` over
-        ``online_horizon`` s (``online_steps`` Euler steps); the current gains are one of the initial particles, so a
-        re-tune never predicts worse than keeping them.  Its seed is
-        ``seed + number of re-tunes so far`` (reproducible).
+        ``online_horizon`` s (``online_steps`` Euler steps); the current gains are
+        one of the initial particles, so a re-tune never predicts worse than
+        keeping them.  Its seed is ``seed + number of re-tunes so far``
+        (reproducible).
 
     Attributes
     ----------
@@ -457,7 +463,8 @@ class AFTPD(_Tracker):
 
         d = self._common_dict()
         loops = (self.loop_x, self.loop_y, self.loop_theta)
-        d["gains"] = {n: {"kp": lp.kp_table, "kd": lp.kd_table} for n, lp in zip(self._NAMES, loops)}
+        d["gains"] = {n: {"kp": lp.kp_table, "kd": lp.kd_table}
+                      for n, lp in zip(self._NAMES, loops)}
         d["fuzzy"] = settings_dict(self.fuzzy)
         if self.least_squares is not None:
             d["least_squares"] = settings_dict(self.least_squares)
@@ -477,3 +484,52 @@ class AFTPD(_Tracker):
                                                               "least_squares"),
                    Fusion.from_dict(data.get("fusion", {"adaptive": True})),
                    data.get("max_angular_velocity", 3.0), data.get("centers"))
+
+
+class SpeedCorrected:
+    """Variant of any high-level controller that also corrects the speed.
+
+    ``step`` returns (v_D - u_x, omega_c): u_x, the PD_x output on the
+    along-heading error e_x of eq 5 (positive when the robot is ahead of q_d),
+    slows a robot that is ahead and speeds up one that lags.  PD_x's k_p [1/s]
+    then reads as m/s of correction per m of error.  Not in the paper (eq 23
+    corrects only omega); DESIGN.md allows it beside the faithful controllers.
+
+    Parameters
+    ----------
+    controller : FixedPD, AFTPD or PSOPD
+        The wrapped controller; its ``last`` record is this one's.
+    """
+
+    kind = "speed-corrected"
+
+    def __init__(self, controller) -> None:
+        if not isinstance(controller, _Tracker):
+            raise ControllerError(f"controller: expected FixedPD, AFTPD or PSOPD, got "
+                                  f"{type(controller).__name__}")
+        self.controller = controller
+
+    @property
+    def last(self) -> HLCRecord:
+        """The wrapped controller's record of the last step."""
+        return self.controller.last
+
+    def step(self, pose, reference) -> Command:
+        """As the wrapped controller's step, with v = v_D - u_x."""
+        cmd = self.controller.step(pose, reference)
+        return Command(cmd.v - self.controller.last.u_x, cmd.omega)
+
+    def reset(self) -> None:
+        """Reset the wrapped controller."""
+        self.controller.reset()
+
+    def to_dict(self) -> dict:
+        """``{"type": "speed-corrected", "controller": <wrapped to_dict()>}``."""
+        return {"type": self.kind, "controller": self.controller.to_dict()}
+
+    @classmethod
+    def from_dict(cls, data: dict):
+        """Inverse of :meth:`to_dict`."""
+        from .export import controller_from_dict
+
+        return cls(controller_from_dict(data["controller"]))

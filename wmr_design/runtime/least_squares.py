@@ -166,7 +166,8 @@ class RecursiveLeastSquares:
             raise LeastSquaresError("covariance: expected a number > 0 or a symmetric positive "
                                     "definite 3 x 3 matrix")
         self._theta0 = theta0
-        self._p0 = tuple(float(p0[r, c]) for r, c in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)))
+        upper = ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))
+        self._p0 = tuple(float(p0[r, c]) for r, c in upper)
         self.forgetting = float(forgetting)
         self.max_variance = (float(np.max(np.diag(p0))) if max_variance is None
                              else float(max_variance))

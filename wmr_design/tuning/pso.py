@@ -203,7 +203,8 @@ def pso_minimize(cost, dim: int, settings=None, *, vectorized: bool = True, boun
         lower = np.broadcast_to(np.asarray(bounds[0], dtype=float), (dim,)).copy()
         upper = np.broadcast_to(np.asarray(bounds[1], dtype=float), (dim,)).copy()
     if not np.all(upper > lower):
-        raise PSOError(f"bounds: expected upper > lower in every dimension, got {lower} and {upper}")
+        raise PSOError(f"bounds: expected upper > lower in every dimension, got {lower} "
+                       f"and {upper}")
     n = int(settings.n_particles)
     d_max = int(settings.n_iterations)
     rng = np.random.default_rng(settings.seed)
