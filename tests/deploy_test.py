@@ -99,6 +99,15 @@ def test_budget_refuses_impossible_configurations_with_numbers(changes, match):
         check_budget(_cfg(**changes), FAST, FAST)
 
 
+def test_impossible_configuration_is_refused_before_opening_the_port(tmp_path):
+    slow = tmp_path / "robot.toml"
+    slow.write_text(ROBOT_TOML.read_text().replace("baudrate = 115200", "baudrate = 9600"))
+    out = cli("deploy", "--config", str(slow), "--port", "/dev/no-such-port", "--goal", "1,1")
+    assert out.returncode == 2
+    assert out.stderr.strip() == ("wmr-design deploy: error: DRIVE at 100/s needs 125 % of 9600 "
+                                  "baud (limit 80 %); lower the rate or raise link.baudrate")
+
+
 def test_budget_measures_hlc_and_vision_against_their_periods():
     b = check_budget(Config(), FAST, FAST)
     assert b.command_share == pytest.approx(12 * 10 * 100 / 115200)

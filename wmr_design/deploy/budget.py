@@ -10,6 +10,7 @@ not fit its period.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 from ..config import Config
@@ -50,8 +51,14 @@ class TimingBudget:
         return dataclasses.asdict(self)
 
 
-def check_budget(config: Config, hlc_steps: list[float], vision_steps: list[float]) -> TimingBudget:
+def check_budget(config: Config, hlc_steps: list[float] | None = None,
+                 vision_steps: list[float] | None = None) -> TimingBudget:
     """Check that ``config`` can run in real time, given measured step times [s].
+
+    Without measurements only the configuration's own numbers are checked (line
+    shares, rates, watchdog, lost-marker timeout) and the measured figures are NaN;
+    deploy does that before it opens the port, and the full check once it has a
+    controller and a camera frame to time.
 
     Raises
     ------
@@ -59,7 +66,8 @@ def check_budget(config: Config, hlc_steps: list[float], vision_steps: list[floa
         Naming the first impossible figure and what to change.
     """
     hl, link, dep = config.hlc, config.link, config.deploy
-    hs, vs = sorted(hlc_steps), sorted(vision_steps)
+    hs = sorted(hlc_steps) if hlc_steps else [math.nan]
+    vs = sorted(vision_steps) if vision_steps else [math.nan]
     b = TimingBudget(hlc_period=hl.sample_time, hlc_step_median=hs[len(hs) // 2],
                      hlc_step_max=hs[-1], camera_period=1.0 / config.camera.fps,
                      vision_median=vs[len(vs) // 2], vision_max=vs[-1],

@@ -209,6 +209,7 @@ def deploy(config: Config, goal: tuple[float, float], *, port: str | None = None
     dep, hl = config.deploy, config.hlc
     arena = Arena(width=dep.arena_width, height=dep.arena_height)
     hlc = make_controller(config, controller)
+    check_budget(config)  # the configuration's own numbers, before touching the robot
     client = RobotClient.connect(config.link, port)
     cam = None
     try:
@@ -233,25 +234,31 @@ def deploy(config: Config, goal: tuple[float, float], *, port: str | None = None
         hlc_times = _time_calls(lambda: probe.step(scene.pose, ref0), 300)
         vis_times = _time_calls(lambda: detect_pose(image, config, cal, near=scene.pose), 5)
         budget = check_budget(config, hlc_times, vis_times)
+        run_dir = _new_run_dir(Path(run_root if run_root is not None else dep.run_root))
+        _write_plan(run_dir, config, scene.pose, goal, scene.obstacles, plan, traj)
     except BaseException:
         client.close()
         if cam is not None:
             cam.close()
         raise
-    run_dir = _new_run_dir(Path(run_root if run_root is not None else dep.run_root))
     out(f"run folder: {run_dir}")
+    return _run(config, client, cam, cal, hlc, selector, traj, scene.pose, goal, budget, run_dir,
+                max_duration)
+
+
+def _write_plan(run_dir: Path, config: Config, start: tuple[float, float, float],
+                goal: tuple[float, float], obstacles: list, plan: Any, traj: Any) -> None:
+    """config.toml, plan.json and trajectory.csv (every 10 ms) of a run."""
     (run_dir / "config.toml").write_text(to_toml_string(config), encoding="utf-8")
     (run_dir / "plan.json").write_text(json.dumps({
-        "start": list(scene.pose), "goal": list(goal), "length": plan.length,
+        "start": list(start), "goal": list(goal), "length": plan.length,
         "duration": float(traj.t[-1]), "path": plan.path.tolist(),
-        "obstacles": [np.asarray(o).tolist() for o in scene.obstacles],
+        "obstacles": [np.asarray(o).tolist() for o in obstacles],
         "grown_obstacles": [p.tolist() for p in plan.polygons]}, indent=1), encoding="utf-8")
     step = max(1, int(round(0.01 / traj.dt)))
     np.savetxt(run_dir / "trajectory.csv",
                np.column_stack([traj.t, traj.x, traj.y, traj.theta, traj.v, traj.omega])[::step],
                delimiter=",", header="t,x,y,theta,v,omega", comments="", fmt="%.6g")
-    return _run(config, client, cam, cal, hlc, selector, traj, scene.pose, goal, budget, run_dir,
-                max_duration)
 
 
 def _run(config: Config, client: RobotClient, cam: CameraSource, cal: Any, hlc: Any,
