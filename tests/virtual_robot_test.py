@@ -11,7 +11,6 @@ import textwrap
 import threading
 import time
 
-import numpy as np
 import pytest
 
 from virtual_support import start_virtual_robot, stop
