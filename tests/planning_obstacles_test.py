@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 from shapely.geometry import Polygon, box
 
 from wmr_design.config import Arena, Config
@@ -18,16 +18,15 @@ BIG = Arena(10.0, 10.0)
 
 @st.composite
 def polygons(draw):
-    """A random simple polygon (star-shaped around its centre, so possibly concave)."""
+    """A random simple polygon, star-shaped around its centre (so possibly concave)."""
     n = draw(st.integers(3, 8))
     cx, cy = draw(st.floats(3.0, 7.0)), draw(st.floats(3.0, 7.0))
-    angles = np.sort(draw(st.lists(st.floats(0, 2 * np.pi, exclude_max=True), min_size=n,
-                                   max_size=n, unique=True)))
+    gaps = np.array(draw(st.lists(st.floats(0.1, 1.0), min_size=n, max_size=n)))
+    angles = np.cumsum(gaps) * (2 * np.pi / gaps.sum())    # distinct, at least ~0.07 apart
+    assume(np.max(np.diff(np.concatenate([[0.0], angles]))) < np.pi)   # centre inside
     radii = draw(st.lists(st.floats(0.1, 1.0), min_size=n, max_size=n))
-    pts = np.column_stack([cx + np.cos(angles) * radii, cy + np.sin(angles) * radii])
-    poly = Polygon(pts)
-    if not poly.is_valid or poly.area < 1e-3:
-        poly = shapely.convex_hull(shapely.multipoints(pts)).buffer(0.01)
+    poly = Polygon(np.column_stack([cx + np.cos(angles) * radii, cy + np.sin(angles) * radii]))
+    assume(poly.is_valid)
     return poly
 
 

@@ -18,15 +18,22 @@ ARENA = Arena(3.0, 2.4)
 
 @st.composite
 def maps(draw, max_obstacles=7):
-    """Random rotated rectangles and triangles in the paper's arena, plus two free points."""
+    """Random rotated rectangles, triangles and concave stars in the arena, two free points."""
     polys = []
     for _ in range(draw(st.integers(0, max_obstacles))):
         cx, cy = draw(st.floats(0.2, 2.8)), draw(st.floats(0.2, 2.2))
         ang = draw(st.floats(0, math.pi))
-        if draw(st.booleans()):
+        kind = draw(st.sampled_from(["rectangle", "triangle", "star"]))
+        if kind == "rectangle":
             w, h = draw(st.floats(0.03, 0.6)), draw(st.floats(0.03, 0.6))
             poly = shapely.affinity.rotate(box(cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2),
                                            ang, use_radians=True)
+        elif kind == "star":                      # concave: reflex vertices after growing
+            k = draw(st.integers(5, 9))
+            a = ang + np.arange(k) * 2 * np.pi / k
+            radii = np.array(draw(st.lists(st.floats(0.06, 0.5), min_size=k, max_size=k)))
+            radii[::2] *= draw(st.floats(0.3, 1.0))
+            poly = shapely.Polygon(np.column_stack([cx + radii * np.cos(a), cy + radii * np.sin(a)]))
         else:
             r = draw(st.floats(0.05, 0.35))
             a = ang + np.array([0.0, draw(st.floats(1.0, 2.6)), draw(st.floats(3.4, 5.5))])

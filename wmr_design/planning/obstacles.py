@@ -73,6 +73,8 @@ class FreeSpace:
     ----------
     polygons : tuple of shapely.Polygon
         Grown, merged obstacles clipped to the arena; pairwise disjoint interiors.
+    union : shapely (Multi)Polygon
+        Their union, prepared for fast point queries.
     bounds : (xmin, ymin, xmax, ymax)
         The arena shrunk by ``radius`` (the walls as a constraint).
     radius : float
@@ -83,15 +85,11 @@ class FreeSpace:
     """
 
     polygons: tuple[Polygon, ...]
+    union: Any
     bounds: tuple[float, float, float, float]
     radius: float
     arena: Arena
     obstacles: tuple[Polygon, ...]
-
-    @property
-    def union(self) -> Any:
-        """All grown obstacles as one (Multi)Polygon."""
-        return shapely.union_all(self.polygons) if self.polygons else Polygon()
 
     def check_point(self, name: str, point: Any, tol: float = 1e-9) -> np.ndarray:
         """``point`` as an array, after checking that the robot's centre may be there.
@@ -114,8 +112,10 @@ class FreeSpace:
             raise EndpointError(f"{name} ({x:.3f}, {y:.3f}) is nearer than {self.radius:.3f} m "
                                 "(robot radius + safety margin) to a wall; move it inwards or "
                                 "reduce geometry.safety_margin")
-        for k, poly in enumerate(self.polygons):
-            if shapely.contains_xy(poly.buffer(-tol) if tol else poly, x, y):
+        if shapely.contains_xy(self.union, x, y):
+            pt = shapely.Point(x, y)
+            if self.union.boundary.distance(pt) > tol:
+                k = next(i for i, poly in enumerate(self.polygons) if poly.contains(pt))
                 raise EndpointError(f"{name} ({x:.3f}, {y:.3f}) lies inside grown obstacle {k} "
                                     f"(obstacles are grown by {self.radius:.3f} m); choose a "
                                     "point farther from the obstacles")
@@ -126,6 +126,32 @@ class FreeSpace:
         return {"grown_obstacles": [np.asarray(p.exterior.coords)[:-1].tolist()
                                     for p in self.polygons],
                 "bounds": list(self.bounds), "radius": self.radius}
+
+
+def _close_groups(grown: list[Polygon], gap: float) -> list[list[int]]:
+    """Indices of the grown obstacles that overlap, touch or are closer than ``gap``,
+    grouped transitively (an STRtree query and a union-find)."""
+    if not grown:
+        return []
+    tree = shapely.STRtree(grown)
+    if gap > 0:
+        a, b = tree.query(grown, predicate="dwithin", distance=gap)
+    else:
+        a, b = tree.query(grown, predicate="intersects")
+    parent = list(range(len(grown)))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    for i, j in zip(a.tolist(), b.tolist()):
+        parent[root(i)] = root(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(len(grown)):
+        groups.setdefault(root(i), []).append(i)
+    return list(groups.values())
 
 
 def grow_obstacles(obstacles: Iterable[Any], arena: Arena, config: Config) -> FreeSpace:
@@ -165,23 +191,28 @@ def grow_obstacles(obstacles: Iterable[Any], arena: Arena, config: Config) -> Fr
     parts = [p for g in given for p in _polygons(g)]
     grown = list(shapely.buffer(np.array(parts, dtype=object), r, join_style="mitre",
                                 mitre_limit=pl.mitre_limit)) if parts else []
-    if pl.merge_gap > 0 and len(grown) > 1:
-        half = pl.merge_gap / 2
-        dilated = shapely.buffer(np.array(grown, dtype=object), half, join_style="mitre",
-                                 mitre_limit=pl.mitre_limit)
-        closed = shapely.union_all(dilated).buffer(-half, join_style="mitre",
-                                                   mitre_limit=pl.mitre_limit)
-        tree = shapely.STRtree(grown)
-        merged = []
-        for comp in _polygons(closed):
-            members = tree.query(comp, predicate="intersects")
-            if len(members) == 1:
-                merged.append(grown[int(members[0])])  # no close neighbour: exact shape
-            else:
-                merged.append(shapely.union_all([comp, *(grown[int(i)] for i in members)]))
-        grown = merged
     bounds = (r, r, arena.width - r, arena.height - r)
-    union = shapely.union_all(grown) if grown else Polygon()
-    clipped = union.intersection(box(0.0, 0.0, arena.width, arena.height)).simplify(1e-9)
-    return FreeSpace(polygons=tuple(_polygons(clipped)), bounds=bounds, radius=r, arena=arena,
-                     obstacles=given)
+    arena_box = box(0.0, 0.0, arena.width, arena.height)
+    polygons = []
+    for group in _close_groups(grown, pl.merge_gap):
+        members = [grown[i] for i in group]
+        if len(members) == 1:
+            shape = members[0]                       # no close neighbour: its exact shape
+        elif pl.merge_gap > 0:                       # closing fills the passage between them
+            half = pl.merge_gap / 2
+            closed = shapely.union_all(shapely.buffer(np.array(members, dtype=object), half,
+                                                      join_style="mitre",
+                                                      mitre_limit=pl.mitre_limit))
+            closed = closed.buffer(-half, join_style="mitre", mitre_limit=pl.mitre_limit)
+            shape = shapely.union_all([closed, *members]).simplify(1e-9)
+        else:
+            shape = shapely.union_all(members).simplify(1e-9)
+        if not arena_box.contains(shape):
+            shape = shape.intersection(arena_box).simplify(1e-9)
+        polygons += _polygons(shape)
+    # the groups are farther apart than merge_gap (or disjoint), so the parts form a valid
+    # MultiPolygon without a costly union
+    union = shapely.MultiPolygon(polygons) if polygons else Polygon()
+    shapely.prepare(union)
+    return FreeSpace(polygons=tuple(polygons), union=union, bounds=bounds, radius=r,
+                     arena=arena, obstacles=given)

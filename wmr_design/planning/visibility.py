@@ -11,21 +11,25 @@ bends, so those crossings need no nodes either.)  "The information regarding int
 stored in an adjacency matrix" (paper 2.2): ``A[i, j]`` is the Euclidean length of the
 segment when it is free and ``inf`` when it is blocked (and on the diagonal).
 
-The test is vectorised, in three passes over all node pairs at once:
+The test is vectorised, in passes over all node pairs at once, each pass on the pairs
+the previous ones left open:
 
-1. a segment that leaves one of its end points straight into an obstacle is blocked
-   (``shapely.contains_xy`` on a point a micrometre along it; the obstacle's own edges
-   are exempt) -- this settles most vertex-to-vertex pairs without an edge test;
-2. an STRtree of the obstacle edges returns, in one bulk query, the (segment, edge)
-   pairs whose bounding boxes overlap; on those numpy decides a *proper crossing* (each
-   segment's end points strictly on opposite sides of the other's line) and a *grazed
+1. a segment that leaves an obstacle vertex into that obstacle, i.e. inside the wedge
+   between the vertex's two edges, is blocked (numpy cross products; the obstacles' own
+   edges are free) -- this settles most vertex-to-vertex pairs;
+2. so is one with a point a quarter, half or three quarters along it strictly inside an
+   obstacle (one more ``contains_xy``, which is false on the boundary);
+3. an STRtree of the obstacle edges returns, in one bulk query, the (segment, edge)
+   pairs whose bounding boxes overlap; on those numpy finds a *proper crossing* (each
+   segment's end points strictly on opposite sides of the other's line) or a *grazed
    vertex* (an obstacle vertex within ``tol`` of the open segment; such a segment is
    blocked, and the two segments to and from that vertex give a path of the same
-   length);
-3. a segment with neither lies wholly inside or wholly outside each obstacle (or runs
-   along an edge), so its midpoint decides (``contains_xy`` is false on the boundary).
+   length).
 
-For n nodes and m edges this is O(n^2) vectorised work plus numpy on the candidate
+A segment left open by all three neither crosses nor touches an obstacle boundary
+except at its end points (or runs along an edge), so it lies wholly inside or wholly
+outside each obstacle, and its midpoint (pass 2) said outside: it is free.  For n nodes
+and m edges this is O(n^2) vectorised point queries plus numpy on the few candidate
 pairs, instead of the O(n^2 m) loop of shapely predicates.
 """
 
@@ -41,17 +45,23 @@ from .obstacles import FreeSpace
 
 __all__ = ["VisibilityGraph", "visibility_graph", "obstacle_edges"]
 
+_PROBES = np.array([0.25, 0.5, 0.75])   # fractions along a segment tested in pass 2
+
 
 def obstacle_edges(free: FreeSpace) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Vertices (n, 2), edges (n, 2, 2) and ring successors (n,) of the grown obstacles.
 
     Every ring (exteriors and holes) is closed, so vertex ``k`` is the start point of
-    edge ``k`` and ``ring_next[k]`` the index of its end point.
+    edge ``k`` and ``ring_next[k]`` the index of its end point.  Rings are oriented so
+    that the obstacle lies to the left of every edge (exteriors counter-clockwise,
+    holes clockwise).
     """
     verts, nxt, offset = [], [], 0
     for poly in free.polygons:
-        for ring in (poly.exterior, *poly.interiors):
+        for k, ring in enumerate((poly.exterior, *poly.interiors)):
             c = np.asarray(ring.coords)[:-1]
+            if shapely.is_ccw(ring) != (k == 0):
+                c = c[::-1]
             verts.append(c)
             nxt.append(offset + (np.arange(len(c)) + 1) % len(c))
             offset += len(c)
@@ -103,8 +113,30 @@ class VisibilityGraph:
                 "n_vertices": self.n_vertices}
 
 
-def _visible_pairs(nodes: np.ndarray, edges: np.ndarray, ring_next: np.ndarray, union: Any,
-                   i: np.ndarray, j: np.ndarray, tol: float) -> np.ndarray:
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+
+
+def _into_obstacle(vertex: np.ndarray, before: np.ndarray, after: np.ndarray,
+                   direction: np.ndarray, tol: float) -> np.ndarray:
+    """Whether ``direction`` leaves each obstacle vertex into the obstacle (its wedge).
+
+    The obstacle lies left of the edges ``before -> vertex -> after``.  At a convex
+    corner the obstacle's wedge runs counter-clockwise from the ray to ``after`` to the
+    ray to ``before``; at a reflex corner it is the complement of the free wedge from
+    the ray to ``before`` to the ray to ``after``.  Directions along an edge are free.
+    """
+    a, b = after - vertex, before - vertex
+    scale = tol * np.hypot(direction[:, 0], direction[:, 1])
+    ta, tb = scale * np.hypot(a[:, 0], a[:, 1]), scale * np.hypot(b[:, 0], b[:, 1])
+    ca, cb = _cross(a, direction), _cross(direction, b)
+    convex = _cross(vertex - before, after - vertex) >= 0
+    return np.where(convex, (ca > ta) & (cb > tb), (ca > ta) | (cb > tb))
+
+
+def _visible_pairs(nodes: np.ndarray, edges: np.ndarray, ring_next: np.ndarray,
+                   wedges: tuple[np.ndarray, np.ndarray], union: Any, i: np.ndarray,
+                   j: np.ndarray, tol: float) -> np.ndarray:
     """Boolean mask over the pairs (i, j): True where the segment is free."""
     p, q = nodes[i], nodes[j]
     d = q - p
@@ -113,45 +145,45 @@ def _visible_pairs(nodes: np.ndarray, edges: np.ndarray, ring_next: np.ndarray, 
     if union.is_empty:
         return free
     # 0. the obstacles' own edges are free: the grown polygons have disjoint interiors, so
-    #    their sides are boundary (a midpoint test would be at the mercy of rounding)
+    #    their sides are boundary (a point test on them would be at the mercy of rounding)
     n_v = len(ring_next)
     ring_edge = np.zeros(len(i), bool)
     vi = i < n_v
     ring_edge[vi] = ring_next[i[vi]] == j[vi]
     vj = j < n_v
     ring_edge[vj] |= ring_next[j[vj]] == i[vj]
-    # 1. leaving an end point straight into an obstacle (probe 1e3 tol along the segment)
-    step = np.minimum(1e3 * tol, 0.25 * length) / np.maximum(length, 1e-300)
-    ends = np.concatenate([p + step[:, None] * d, q - step[:, None] * d])
-    inside = shapely.contains_xy(union, ends[:, 0], ends[:, 1]).reshape(2, -1).any(axis=0)
-    inside &= ~ring_edge
-    free[inside] = False
-    # 2. proper crossings and grazed vertices, on the STRtree's bounding-box candidates
+    # 1. leaving an obstacle vertex into its own obstacle (the wedge between its edges)
+    before, after = wedges
+    vi, vj = np.flatnonzero(vi), np.flatnonzero(vj)
+    free[vi[_into_obstacle(p[vi], before[i[vi]], after[i[vi]], d[vi], tol)]] = False
+    free[vj[_into_obstacle(q[vj], before[j[vj]], after[j[vj]], -d[vj], tol)]] = False
+    free[ring_edge] = True
+    # 2. a quarter, half and three quarters along it inside an obstacle
+    rest = np.flatnonzero(free & ~ring_edge)
+    probe = p[rest, None, :] + _PROBES[None, :, None] * d[rest, None, :]
+    inside = shapely.contains_xy(union, probe[..., 0].ravel(), probe[..., 1].ravel())
+    free[rest[inside.reshape(len(rest), len(_PROBES)).any(axis=1)]] = False
+    # 3. proper crossings and grazed vertices, on the STRtree's bounding-box candidates
     rest = np.flatnonzero(free & ~ring_edge)
     tree = shapely.STRtree(shapely.linestrings(edges))
-    hit, edge_idx = tree.query(shapely.linestrings(np.stack([p[rest], q[rest]], axis=1)))
+    hit, e = tree.query(shapely.linestrings(np.stack([p[rest], q[rest]], axis=1)))
     if len(hit):
         seg = rest[hit]
-        px, py, dx, dy, ld = p[seg, 0], p[seg, 1], d[seg, 0], d[seg, 1], length[seg]
-        ax, ay = edges[edge_idx, 0, 0], edges[edge_idx, 0, 1]
-        bx, by = edges[edge_idx, 1, 0], edges[edge_idx, 1, 1]
+        px, py, qx, qy = p[seg, 0], p[seg, 1], q[seg, 0], q[seg, 1]
+        dx, dy, ld = d[seg, 0], d[seg, 1], length[seg]
+        ax, ay, bx, by = edges[e, 0, 0], edges[e, 0, 1], edges[e, 1, 0], edges[e, 1, 1]
         ex, ey = bx - ax, by - ay
-        le = np.hypot(ex, ey)
+        t1, t2 = tol * ld, tol * np.hypot(ex, ey)
         apx, apy = ax - px, ay - py
         c1 = dx * apy - dy * apx                          # side of a w.r.t. p->q
         c2 = dx * (by - py) - dy * (bx - px)              # side of b w.r.t. p->q
         c3 = ey * apx - ex * apy                          # side of p w.r.t. a->b
-        c4 = ex * (py + dy - ay) - ey * (px + dx - ax)    # side of q w.r.t. a->b
-        t1, t2 = tol * ld, tol * le
-        crossing = ((np.maximum(c1, c2) > t1) & (np.minimum(c1, c2) < -t1)
-                    & (np.maximum(c3, c4) > t2) & (np.minimum(c3, c4) < -t2))
+        c4 = ex * (qy - ay) - ey * (qx - ax)              # side of q w.r.t. a->b
+        blocked = ((np.maximum(c1, c2) > t1) & (np.minimum(c1, c2) < -t1)
+                   & (np.maximum(c3, c4) > t2) & (np.minimum(c3, c4) < -t2))
         along = apx * dx + apy * dy                       # |pq| times the projection of a
-        grazing = (np.abs(c1) <= t1) & (along > t1) & (along < ld * ld - t1)
-        free[seg[crossing | grazing]] = False
-    # 3. wholly inside an obstacle: the midpoint decides
-    rest = np.flatnonzero(free & ~ring_edge)
-    mid = 0.5 * (p[rest] + q[rest])
-    free[rest[shapely.contains_xy(union, mid[:, 0], mid[:, 1])]] = False
+        blocked |= (np.abs(c1) <= t1) & (along > t1) & (along < ld * ld - t1)
+        free[seg[blocked]] = False
     return free
 
 
@@ -188,12 +220,15 @@ def visibility_graph(free: FreeSpace, points: Any = (), *, tol: float = 1e-9) ->
     renumber = np.full(len(verts), -1)           # old vertex index -> node index, or -1
     renumber[keep] = np.arange(len(keep))
     next_kept = renumber[ring_next[keep]]        # ring successor as a node (-1: dropped)
+    ring_prev = np.empty_like(ring_next)
+    ring_prev[ring_next] = np.arange(len(ring_next))
+    wedges = (verts[ring_prev[keep]], verts[ring_next[keep]])
     extra = np.asarray(points, dtype=float).reshape(-1, 2)
     nodes = np.concatenate([verts[keep], extra])
     n = len(nodes)
     adjacency = np.full((n, n), np.inf)
     i, j = np.triu_indices(n, 1)
-    ok = _visible_pairs(nodes, edges, next_kept, free.union, i, j, tol)
+    ok = _visible_pairs(nodes, edges, next_kept, wedges, free.union, i, j, tol)
     i, j = i[ok], j[ok]
     dist = np.hypot(*(nodes[j] - nodes[i]).T)
     adjacency[i, j] = dist
