@@ -4,8 +4,11 @@ The PSO of :mod:`wmr_design.experiments.pso_tuning` scores every particle
 (candidate PD gains) on the Table 7 step test.  Running the scalar loop of
 :mod:`.closed_loop` once per particle costs ~0.1 s each (1500 runs for 30 x 50),
 so this module runs the *same* loop for n candidates at once: every quantity is
-a numpy array over candidates, and the dynamics are the robot's compiled
-``step.map(n)`` (one C call per sample for the whole swarm).
+an array over candidates, and one sample of the whole loop except the camera
+(HLC, LLC, robot dynamics, encoders, odometry) is a CasADi SX function mapped over
+the candidates and compiled to C (:class:`BatchTick`: one call per sample for the
+whole swarm); the camera frames and their latency-compensated resets, rare events,
+stay in numpy.
 
 The computations mirror, operation by operation, the runtime classes the scalar
 loop calls: eq 5 (``runtime.tracking``), eq 6 with the first-sample rule and the
@@ -15,8 +18,8 @@ Table 4 tuner (``FuzzyGainTuner.evaluate_array``) or a fixed k
 anti-windup and PWM rounding (``runtime.llc``, ``runtime.pi``), and the sensors
 of :mod:`.sensors` fed by the same random stream (the camera noise is drawn once
 per frame and shared by all candidates, as every scalar run of the same seed
-sees it).  ``tests/sim_batch_test.py`` checks the batch against the scalar loop
-with the runtime PSO-PD candidate by candidate.
+sees it).  ``tests/sim_closed_loop_test.py`` checks the batch against the scalar
+loop with the runtime PSO-PD candidate by candidate (bit for bit).
 """
 
 from __future__ import annotations
@@ -33,82 +36,184 @@ from .closed_loop import _MODELS, SimulationError
 from .disturbances import stream
 from .sensors import OverheadCamera, WheelEncoders
 
-__all__ = ["BatchStepper", "step_responses"]
+__all__ = ["BatchTick", "step_responses"]
 
 _TWO_PI = 2.0 * math.pi
 
 
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """Wrap to (-pi, pi] as ``runtime.tracking.wrap_angle`` (identity inside the range)."""
-    inside = (a > -math.pi) & (a <= math.pi)
-    w = np.fmod(a + math.pi, _TWO_PI)
-    w = np.where(w <= 0.0, w + _TWO_PI, w) - math.pi
-    return np.where(inside, a, w)
+# ---------------------------------------------------------------- compiled tick
+
+def _sx_wrap(a):
+    """``_wrap`` in SX: identity inside (-pi, pi], else the fmod form."""
+    w = ca.fmod(a + math.pi, _TWO_PI)
+    w = ca.if_else(w <= 0.0, w + _TWO_PI, w) - math.pi
+    return ca.if_else(ca.logic_and(a > -math.pi, a <= math.pi), a, w)
 
 
-class BatchStepper:
-    """``step.map(n)`` of the robot model, compiled and called through ctypes.
+def _sx_wrap_sensor(a):
+    """``_wrap_sensor`` in SX (the fmod form, always applied)."""
+    w = ca.fmod(a + math.pi, _TWO_PI)
+    return ca.if_else(w <= 0.0, w + _TWO_PI, w) - math.pi
 
-    ``stepper(X, U)`` advances the states X (n, 7) with inputs U (n, 2) by one
-    T_s and returns the new (n, 7) array.
+
+def _sx_pi(e, integral, kp: float, ki: float, dt: float, lim: float):
+    """One step of ``runtime.pi.PI`` in SX: (output, new integral)."""
+    kpe = kp * e
+    trial = integral + e * dt
+    u = kpe + ki * trial
+    up = ca.logic_and(u > lim, e > 0.0)
+    down = ca.logic_and(ca.logic_not(up), ca.logic_and(u < -lim, e < 0.0))
+    if ki > 0.0:
+        b_up, b_dn = (lim - kpe) / ki, (-lim - kpe) / ki
+    else:
+        b_up = b_dn = integral
+    new = ca.if_else(up, ca.if_else(b_up > integral, b_up, integral),
+                     ca.if_else(down, ca.if_else(b_dn < integral, b_dn, integral), trial))
+    u = kpe + ki * new
+    return ca.fmin(ca.fmax(u, -lim), lim), new
+
+
+def _sx_rint(x):
+    """Round half to even (Python's ``round``, numpy's ``rint``)."""
+    r = ca.floor(x + 0.5)
+    tie = (r - x) == 0.5
+    odd = ca.fmod(r, 2.0) != 0.0
+    return ca.if_else(ca.logic_and(tie, odd), r - 1.0, r)
+
+
+def _sx_fuzzy(e, de, cells: list[float]):
+    """``FuzzyGainTuner.evaluate_array`` in SX (``cells``: the centre of each of the 25 rules)."""
+    x = (ca.fmin(ca.fmax(e, -1.0), 1.0) + 1.0) * 2.0
+    y = (ca.fmin(ca.fmax(de, -1.0), 1.0) + 1.0) * 2.0
+    i = ca.fmin(ca.floor(x), 3.0)
+    j = ca.fmin(ca.floor(y), 3.0)
+    a, b = x - i, y - j
+    a0, b0 = 1.0 - a, 1.0 - b
+    base = i * 5.0 + j
+    look = lambda off: ca.conditional(base + off, [ca.SX(c) for c in cells], ca.SX(0.0))  # noqa: E731
+    w00, w01, w10, w11 = ca.fmin(a0, b0), ca.fmin(a0, b), ca.fmin(a, b0), ca.fmin(a, b)
+    num = w00 * look(0) + w01 * look(1) + w10 * look(5) + w11 * look(6)
+    return num / (w00 + w01 + w10 + w11)
+
+
+#: Tick-level inputs of the compiled tick (shared by all candidates).
+_TICK_PARAMS = ("first", "hlc_active", "filled", "ref_x", "ref_y", "ref_th", "ref_v", "ref_w")
+
+
+def _tick_function(config: Config, window: int, adaptive: bool) -> ca.Function:
+    """One simulation sample for one candidate as an SX Function ``tick(z, tp, g) -> z``.
+
+    z packs the loop state (see :data:`_Z`); tp the tick parameters
+    (:data:`_TICK_PARAMS`); g the six gains.  The operations are those of the
+    numpy reference in this module's history and of the runtime classes, in the
+    same order (so results agree bit for bit up to a rounding tie).
     """
+    from ..models.robot import robot_model
 
-    _cache: dict[tuple[Config, int, bool], "BatchStepper"] = {}
+    if config not in _MODELS:
+        _MODELS[config] = robot_model(config)
+    model = _MODELS[config]
+    hl, llc, geo = config.hlc, config.llc, config.geometry
+    dt = llc.sample_time
+    enc = WheelEncoders(config.encoder, dt)
+    nz = _NZ + 2 * window
+    z, tp, g = ca.SX.sym("z", nz), ca.SX.sym("tp", len(_TICK_PARAMS)), ca.SX.sym("g", 6)
+    first, active, filled, rx, ry, rth, rv, rw = (tp[i] for i in range(len(_TICK_PARAMS)))
+    x = z[0:7]
+    ex_, ey_, eth = z[7], z[8], z[9]
+    ox, oy, oth = z[10], z[11], z[12]
+    pe = (z[13], z[14], z[15])
+    il, ir, io = z[16], z[17], z[18]
+    ang_l, ang_r, prev_l, prev_r, cnt_l, cnt_r = (z[19 + i] for i in range(6))
+    n_l, n_r, v_old, w_old = z[25], z[26], z[27], z[28]
+    hist_l, hist_r = z[_NZ:_NZ + window], z[_NZ + window:_NZ + 2 * window]
+    inv_dt = 1.0 / hl.sample_time
+    # HLC: eq 5, eq 6, eq 21-23
+    dx, dy = ex_ - rx, ey_ - ry
+    c, s = ca.cos(eth), ca.sin(eth)
+    e_x, e_y, e_t = c * dx + s * dy, c * dy - s * dx, _sx_wrap(eth - rth)
+    r_x = ca.if_else(first, 0.0, (e_x - pe[0]) * inv_dt)
+    r_y = ca.if_else(first, 0.0, (e_y - pe[1]) * inv_dt)
+    r_t = ca.if_else(first, 0.0, _sx_wrap(e_t - pe[2]) * inv_dt)
+    u_x, u_y, u_t = g[0] * e_x + g[1] * r_x, g[2] * e_y + g[3] * r_y, g[4] * e_t + g[5] * r_t
+    if adaptive:
+        tuner = FuzzyGainTuner(K_RULES)
+        cells = [float(tuner.centers[k]) for k in tuner._idx]
+        inv_scale = 1.0 / hl.fuzzy.fusion_error_scale
+        kf = _sx_fuzzy(e_x * inv_scale, e_y * inv_scale, cells)
+    else:
+        kf = hl.fusion_k
+    dw = kf * (u_x + u_y) + (1.0 - kf) * u_t
+    lim_w = hl.max_angular_velocity
+    w_cmd = ca.if_else(active, ca.fmin(ca.fmax(rw - dw, -lim_w), lim_w), w_old)
+    v_cmd = ca.if_else(active, rv, v_old)
+    pe_new = [ca.if_else(active, e, p) for e, p in zip((e_x, e_y, e_t), pe)]
+    # LLC: eq 4, 25, 26, 24
+    inv_r, l_over_r = 1.0 / geo.wheel_radius, geo.half_track / geo.wheel_radius
+    a, b = v_cmd * inv_r, w_cmd * l_over_r
+    wl_t, wr_t = a - b, a + b
+    pwm_max = float(config.motors.left.pwm_max)
+    if llc.use_offset:
+        delta, io_new = _sx_pi(w_cmd * (geo.track_width / geo.wheel_radius) + (n_l - n_r), io,
+                               llc.pi_offset.kp, llc.pi_offset.ki, dt, llc.offset_limit)
+    else:
+        delta, io_new = 0.0, io
+    pl, il_new = _sx_pi((wl_t - n_l) - delta, il, llc.pi_left.kp, llc.pi_left.ki, dt, pwm_max)
+    pr, ir_new = _sx_pi((wr_t - n_r) + delta, ir, llc.pi_right.kp, llc.pi_right.ki, dt, pwm_max)
+    u = ca.vertcat(_sx_rint(pl), _sx_rint(pr))
+    x_next = model.step(x, u, model.params())        # payload-free: the step test is case A
+    # encoders (WheelEncoders.step) and odometry (PoseEstimator.update)
+    wl, wr = x_next[3], x_next[4]
+    h = 0.5 * dt
+    ang_l, ang_r = ang_l + h * (prev_l + wl), ang_r + h * (prev_r + wr)
+    cl, cr = ca.floor(ang_l * enc.counts_per_rad), ca.floor(ang_r * enc.counts_per_rad)
+    d_l, d_r = cl - cnt_l, cr - cnt_r
+    scale = enc.rad_per_count / (filled * dt)
+    n_l, n_r = (cl - hist_l[0]) * scale, (cr - hist_r[0]) * scale
+    hist_l = ca.vertcat(hist_l[1:], cl) if window > 1 else cl
+    hist_r = ca.vertcat(hist_r[1:], cr) if window > 1 else cr
+    ds = (d_r + d_l) * (0.5 * geo.wheel_radius * enc.rad_per_count)
+    dth = (d_r - d_l) * (geo.wheel_radius * enc.rad_per_count / geo.track_width)
+    am = eth + 0.5 * dth
+    ex_, ey_ = ex_ + ds * ca.cos(am), ey_ + ds * ca.sin(am)
+    moved = ca.logic_or(d_l != 0.0, d_r != 0.0)
+    eth = ca.if_else(moved, _sx_wrap_sensor(eth + dth), eth)
+    ao = oth + 0.5 * dth
+    ox, oy, oth = ox + ds * ca.cos(ao), oy + ds * ca.sin(ao), oth + dth
+    z_next = ca.vertcat(x_next, ex_, ey_, eth, ox, oy, oth, *pe_new, il_new, ir_new, io_new,
+                        ang_l, ang_r, wl, wr, cl, cr, n_l, n_r, v_cmd, w_cmd, hist_l, hist_r)
+    return ca.Function("sim_tick", [z, tp, g], [z_next])
 
-    def __init__(self, config: Config, n: int, payload: bool = False) -> None:
-        from ..models.robot import robot_model
 
-        if config not in _MODELS:
-            _MODELS[config] = robot_model(config)
-        model = _MODELS[config]
-        mapped = model.step.map(n)
-        xs, us = ca.MX.sym("X", 7 * n), ca.MX.sym("U", 2 * n)
-        p = ca.MX.sym("P", 2 * n)
-        out = mapped(ca.reshape(xs, 7, n), ca.reshape(us, 2, n), ca.reshape(p, 2, n))
-        fn = ca.Function(f"robot_step_batch{n}", [xs, us, p], [ca.reshape(out, 7 * n, 1)])
-        self.n = n
+#: Size of the fixed part of the packed loop state z (the encoder history follows).
+_NZ = 29
+
+
+class BatchTick:
+    """The compiled tick for n candidates: ``tick(Z, tp, G)`` with Z (n, nz), G (n, 6)."""
+
+    _cache: dict[tuple, "BatchTick"] = {}
+
+    def __init__(self, config: Config, n: int, window: int, adaptive: bool) -> None:
+        one = _tick_function(config, window, adaptive)
+        nz = one.size1_in(0)
+        zf, tp, gf = ca.MX.sym("Z", nz * n), ca.MX.sym("tp", len(_TICK_PARAMS)), ca.MX.sym("G", 6 * n)
+        out = one.map(n)(ca.reshape(zf, nz, n), ca.repmat(tp, 1, n), ca.reshape(gf, 6, n))
+        fn = ca.Function(f"sim_tick_batch{n}_{window}_{int(adaptive)}", [zf, tp, gf],
+                         [ca.reshape(out, nz * n, 1)])
+        self.n, self.nz = n, nz
         self._fast = FastStepper(fn)
-        self._p = np.tile(model.params(payload=payload), n)
 
     @classmethod
-    def get(cls, config: Config, n: int, payload: bool = False) -> "BatchStepper":
-        """A cached stepper for (config, n, payload)."""
-        key = (config, int(n), bool(payload))
+    def get(cls, config: Config, n: int, window: int, adaptive: bool) -> "BatchTick":
+        """A cached compiled tick."""
+        key = (config, int(n), int(window), bool(adaptive))
         if key not in cls._cache:
-            cls._cache[key] = cls(config, int(n), payload)
+            cls._cache[key] = cls(config, int(n), int(window), bool(adaptive))
         return cls._cache[key]
 
-    def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        return self._fast(x.ravel(), u.ravel(), self._p).reshape(self.n, 7)
-
-
-class _BatchPI:
-    """Vectorised ``runtime.pi.PI`` (eq 24, saturation, anti-windup that integrates up to
-    the limit and never beyond) for several loops at once: gains and limits have one row
-    per loop, values are (rows, n)."""
-
-    def __init__(self, kp, ki, dt: float, limit, n: int) -> None:
-        col = lambda v: np.asarray(v, dtype=float).reshape(-1, 1)  # noqa: E731
-        self.kp, self.ki, self.limit = col(kp), col(ki), col(limit)
-        self.has_ki = self.ki > 0.0
-        self.ki_safe = np.where(self.has_ki, self.ki, 1.0)
-        self.dt = dt
-        self.integral = np.zeros((self.kp.shape[0], n))
-
-    def step(self, e: np.ndarray) -> np.ndarray:
-        lim, ki, integral = self.limit, self.ki, self.integral
-        kpe = self.kp * e
-        trial = integral + e * self.dt
-        u = kpe + ki * trial
-        up = (u > lim) & (e > 0.0)
-        down = ~up & (u < -lim) & (e < 0.0)
-        b_up = np.where(self.has_ki, (lim - kpe) / self.ki_safe, integral)
-        b_dn = np.where(self.has_ki, (-lim - kpe) / self.ki_safe, integral)
-        integral = np.where(up, np.where(b_up > integral, b_up, integral),
-                            np.where(down, np.where(b_dn < integral, b_dn, integral), trial))
-        self.integral = integral
-        u = kpe + ki * integral
-        return np.minimum(np.maximum(u, -lim), lim)
+    def __call__(self, z: np.ndarray, tp: np.ndarray, g: np.ndarray) -> np.ndarray:
+        return self._fast(z.ravel(), tp, g.ravel()).reshape(self.n, self.nz)
 
 
 def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None,
@@ -143,35 +248,19 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
     dt = config.llc.sample_time
     n_steps = int(round(duration / dt)) + 1
     hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
-    hl, llc, geo = config.hlc, config.llc, config.geometry
+    hl, llc = config.hlc, config.llc
     if getattr(llc, "offset_output", "error") != "error":
         raise SimulationError(f"llc.offset_output = {llc.offset_output!r}: the batched simulation "
                               "mirrors the 'error' form of eq 26 only; use the scalar loop")
     adaptive = hl.adaptive_fusion if adaptive_fusion is None else adaptive_fusion
-    tuner = FuzzyGainTuner(K_RULES) if adaptive else None
-    inv_scale = 1.0 / hl.fuzzy.fusion_error_scale
     target = math.remainder(start[2] + angle, _TWO_PI)
-    ref_x, ref_y, ref_th, ref_v, ref_w = start[0], start[1], target, 0.0, 0.0
 
     cam = OverheadCamera(config.camera, Arena(), config.markings, stream(seed, "camera"), dt)
     enc = WheelEncoders(config.encoder, dt)
     captures = set(cam.capture_steps(n_steps).tolist())
     latency = cam.latency_steps
-    stepper = BatchStepper.get(config, n)
-    pwm_max = config.motors.left.pwm_max
-    pi_lr = _BatchPI((llc.pi_left.kp, llc.pi_right.kp), (llc.pi_left.ki, llc.pi_right.ki), dt,
-                     (pwm_max, pwm_max), n)
-    pi_o = _BatchPI(llc.pi_offset.kp, llc.pi_offset.ki, dt, llc.offset_limit, n)
-    e_lr = np.empty((2, n))
-    inv_r, l_over_r, tl_over_r = 1.0 / geo.wheel_radius, geo.half_track / geo.wheel_radius, \
-        geo.track_width / geo.wheel_radius
-    ds_pc = 0.5 * geo.wheel_radius * enc.rad_per_count
-    dth_pc = geo.wheel_radius * enc.rad_per_count / geo.track_width
-    cpr = enc.counts_per_rad
     window = enc.window
-    kpx, kdx, kpy, kdy, kpt, kdt = (g[:, i] for i in range(6))
-    inv_dt = 1.0 / hl.sample_time
-    lim_w = hl.max_angular_velocity
+    tick = BatchTick.get(config, n, window, adaptive)
 
     def measure(xv, yv, thv):
         """Vectorised OverheadCamera.measure with one shared noise draw."""
@@ -184,90 +273,34 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
         return (ur / cam.sx, cam.height_m - vr / cam.sy,
                 np.arctan2(-(vg - vr) / cam.sy, (ug - ur) / cam.sx))
 
+    z = np.zeros((n, tick.nz))
+    z[:, 0:3] = start
     ones = np.ones(n)
-    state = np.tile([start[0], start[1], start[2], 0.0, 0.0, 0.0, 0.0], (n, 1))
-    ex_, ey_, et_ = measure(start[0] * ones, start[1] * ones, start[2] * ones)
-    est_x, est_y, est_th = ex_.copy(), ey_.copy(), et_.copy()
-    odo_x, odo_y, odo_th = np.zeros(n), np.zeros(n), np.zeros(n)
-    marks: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    z[:, 7], z[:, 8], z[:, 9] = measure(start[0] * ones, start[1] * ones, start[2] * ones)
+    marks: dict[int, np.ndarray] = {}
     pending: list = []
-    ang_l, ang_r = np.zeros(n), np.zeros(n)
-    prev_l, prev_r = np.zeros(n), np.zeros(n)
-    cnt_l, cnt_r = np.zeros(n), np.zeros(n)
-    hist_l, hist_r = [np.zeros(n)] * window, [np.zeros(n)] * window
-    n_l, n_r = np.zeros(n), np.zeros(n)
-    prev_e = None
-    v_cmd, w_cmd = np.zeros(n), np.zeros(n)
+    tp = np.array([0.0, 0.0, 0.0, start[0], start[1], target, 0.0, 0.0])
     theta = np.empty((n, n_steps))
     for k in range(n_steps):
-        x, y, th = state[:, 0], state[:, 1], state[:, 2]
         if k in captures:
-            pending.append((k + latency, k, measure(x, y, th)))
-            marks[k] = (odo_x.copy(), odo_y.copy(), odo_th.copy())
+            pending.append((k + latency, k, measure(z[:, 0], z[:, 1], z[:, 2])))
+            marks[k] = z[:, 10:13].copy()
         while pending and pending[0][0] <= k:
             _, kc, (mx, my, mth) = pending.pop(0)
-            ox, oy, oth = marks.pop(kc)
-            c, s = np.cos(oth), np.sin(oth)                        # sensors.between
-            dx, dy = odo_x - ox, odo_y - oy
-            bx, by, bth = c * dx + s * dy, -s * dx + c * dy, _wrap_sensor(odo_th - oth)
-            c, s = np.cos(mth), np.sin(mth)                        # sensors.compose
-            est_x, est_y = mx + c * bx - s * by, my + s * bx + c * by
-            est_th = _wrap_sensor(mth + bth)
-        if k % hlc_every == 0:
-            dx, dy = est_x - ref_x, est_y - ref_y                  # eq 5 (runtime.tracking)
-            c, s = np.cos(est_th), np.sin(est_th)
-            e_x, e_y, e_t = c * dx + s * dy, c * dy - s * dx, _wrap(est_th - ref_th)
-            if prev_e is None:                                      # PD: first sample, rate 0
-                r_x = r_y = r_t = np.zeros(n)
-            else:
-                r_x = (e_x - prev_e[0]) * inv_dt
-                r_y = (e_y - prev_e[1]) * inv_dt
-                r_t = _wrap(e_t - prev_e[2]) * inv_dt
-            prev_e = (e_x, e_y, e_t)
-            u_x = kpx * e_x + kdx * r_x
-            u_y = kpy * e_y + kdy * r_y
-            u_t = kpt * e_t + kdt * r_t
-            kf = tuner.evaluate_array(e_x * inv_scale, e_y * inv_scale) if tuner else hl.fusion_k
-            dw = kf * (u_x + u_y) + (1.0 - kf) * u_t              # eq 21-22
-            w_cmd = np.minimum(np.maximum(ref_w - dw, -lim_w), lim_w)              # eq 23
-            v_cmd = ref_v * ones
-        a, b = v_cmd * inv_r, w_cmd * l_over_r                      # LLC, eq 4
-        wl_t, wr_t = a - b, a + b
-        if llc.use_offset:
-            delta = pi_o.step(w_cmd * tl_over_r + (n_l - n_r))[0]   # eq 25
-        else:
-            delta = 0.0
-        e_lr[0] = (wl_t - n_l) - delta                              # eq 26
-        e_lr[1] = (wr_t - n_r) + delta
-        pwm = np.rint(pi_lr.step(e_lr))                             # eq 24, PI_left/right
-        theta[:, k] = th
-        state = stepper(state, pwm.T)
-        wl, wr = state[:, 3], state[:, 4]
-        h = 0.5 * dt                                                # WheelEncoders.step
-        ang_l = ang_l + h * (prev_l + wl)
-        ang_r = ang_r + h * (prev_r + wr)
-        prev_l, prev_r = wl, wr
-        cl, cr = np.floor(ang_l * cpr), np.floor(ang_r * cpr)
-        d_l, d_r = cl - cnt_l, cr - cnt_r
-        cnt_l, cnt_r = cl, cr
-        i = k % window
-        old_l, old_r = hist_l[i], hist_r[i]
-        hist_l[i], hist_r[i] = cl, cr
-        filled = min(k + 1, window)
-        if k + 1 <= window:
-            old_l, old_r = 0.0, 0.0
-        scale = enc.rad_per_count / (filled * dt)
-        n_l, n_r = (cl - old_l) * scale, (cr - old_r) * scale
-        ds, dth = (d_r + d_l) * ds_pc, (d_r - d_l) * dth_pc         # PoseEstimator.update
-        am = est_th + 0.5 * dth
-        est_x = est_x + ds * np.cos(am)          # exact no-op where no count changed (ds = 0)
-        est_y = est_y + ds * np.sin(am)
-        est_th = np.where((d_l != 0) | (d_r != 0), _wrap_sensor(est_th + dth), est_th)
-        ao = odo_th + 0.5 * dth
-        odo_x = odo_x + ds * np.cos(ao)
-        odo_y = odo_y + ds * np.sin(ao)
-        odo_th = odo_th + dth
-    if not np.all(np.isfinite(state)):
+            then = marks.pop(kc)
+            ox, oy, oth = z[:, 10], z[:, 11], z[:, 12]
+            c, s = np.cos(then[:, 2]), np.sin(then[:, 2])             # sensors.between
+            dx, dy = ox - then[:, 0], oy - then[:, 1]
+            bx, by, bth = c * dx + s * dy, -s * dx + c * dy, _wrap_sensor(oth - then[:, 2])
+            c, s = np.cos(mth), np.sin(mth)                           # sensors.compose
+            z[:, 7], z[:, 8] = mx + c * bx - s * by, my + s * bx + c * by
+            z[:, 9] = _wrap_sensor(mth + bth)
+        tp[0] = 1.0 if k == 0 else 0.0                                # PD: first sample
+        tp[1] = 1.0 if k % hlc_every == 0 else 0.0
+        tp[2] = min(k + 1, window)
+        theta[:, k] = z[:, 2]
+        z = tick(z, tp, g)
+    if not np.all(np.isfinite(z)):
         raise SimulationError("a candidate's simulated state became NaN or inf")
     return np.arange(n_steps) * dt, np.unwrap(theta, axis=1)
 

@@ -1,0 +1,96 @@
+"""Speed of the closed-loop simulator (issue 4 targets).
+
+Run with ``python3 -m pytest -m benchmark --benchmark-enable tests/sim_benchmark_test.py -s``.
+The machine's 2 cores are shared by several engineers, so wall-clock numbers are
+noisy; the assertions use the process's CPU clock (``time.process_time``, the cost on
+one core), and the printed lines give both.
+
+Targets: the full two-layer loop (AFT-PD, LLC, dynamics, camera and encoder models)
+>= 20x faster than real time on one core; our plant stepping against python-control's
+``input_output_response`` on the same unicycle model and horizon (20 s at 1 ms), ratio
+printed; PSO tuning (30 particles x 50 iterations on the step-response cost) <= 20 s.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from wmr_design.config import Config
+from wmr_design.experiments.scenario import default_trajectory, make_controller
+from wmr_design.sim.closed_loop import simulate
+
+pytestmark = pytest.mark.benchmark
+CFG = Config()
+
+
+def _timed(fn):
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
+def test_benchmark_closed_loop_real_time_factor(benchmark):
+    traj = default_trajectory(CFG)
+    ctrl = make_controller("aft-pd", CFG)
+    simulate(CFG, traj, ctrl, duration=1.0)            # build and compile once
+    cpu = []
+
+    def run():
+        res, _, c = _timed(lambda: simulate(CFG, traj, ctrl, duration=20.0))
+        cpu.append(c)
+        return res
+
+    benchmark.pedantic(run, rounds=3, iterations=1)
+    factor = 20.0 / min(cpu)
+    print(f"\nclosed loop (AFT-PD, 20 s simulated): {min(cpu):.3f} s CPU, "
+          f"{factor:.1f}x real time on one core")
+    assert factor >= 20.0
+
+
+def _load_comparison():
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "sim_vs_python_control.py"
+    spec = importlib.util.spec_from_file_location("sim_vs_python_control", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_benchmark_ours_vs_python_control(benchmark):
+    import control as ct
+
+    m = _load_comparison()
+    t = np.linspace(0.0, m.HORIZON, int(round(m.HORIZON / m.DT)) + 1)
+    plant = m.ours_plant()
+    sys = ct.nlsys(lambda _t, x, u, _p: [u[0] * np.cos(x[2]), u[0] * np.sin(x[2]), u[1]],
+                   None, states=3, inputs=2, outputs=3)
+    u_mid, u_pts = m.inputs(t[:-1] + m.DT / 2), m.inputs(t)
+    ours = [_timed(lambda: m.run_ours(plant, t, u_mid))[2] for _ in range(3)]
+    theirs = [_timed(lambda: m.run_control(sys, t, u_pts))[2] for _ in range(3)]
+    benchmark.pedantic(lambda: m.run_ours(plant, t, u_mid), rounds=3, iterations=1)
+    ratio = min(theirs) / min(ours)
+    print(f"\nunicycle 20 s at 1 ms: ours {min(ours) * 1e3:.1f} ms CPU, python-control "
+          f"input_output_response {min(theirs) * 1e3:.1f} ms CPU, ratio {ratio:.1f}x")
+    assert ratio > 1.0
+
+
+def test_benchmark_pso_tuning_30_by_50(benchmark):
+    from wmr_design.experiments.pso_tuning import pso_tuning
+
+    out = {}
+
+    def run():
+        res, wall, cpu = _timed(lambda: pso_tuning(CFG))
+        out.update(wall=wall, cpu=cpu, res=res)
+        return res
+
+    benchmark.pedantic(run, rounds=1, iterations=1)
+    r = out["res"]
+    print(f"\nPSO 30 x 50 on the step cost: {out['cpu']:.1f} s CPU ({out['wall']:.1f} s wall), "
+          f"{r.n_evaluations} evaluations, best J {r.best_cost:.5g}, converged {r.converged}")
+    assert r.n_evaluations == CFG.pso.n_particles * (CFG.pso.n_iterations + 1)
+    assert out["cpu"] <= 20.0
