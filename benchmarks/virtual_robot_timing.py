@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import threading
 import time
 
@@ -36,6 +37,7 @@ def main() -> None:
     viewer = None
     watching = threading.Event()
     if robot.camera_url:
+        os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "0")  # quiet when the stream closes
         import cv2
 
         viewer = cv2.VideoCapture(robot.camera_url)  # a client, so frames are streamed

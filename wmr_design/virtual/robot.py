@@ -12,7 +12,13 @@ the wall clock has advanced (``due = floor(elapsed / T_s)``), at most
 ``max_catch_up`` of them; if it is further behind than that, the simulated clock
 slips (counted in :attr:`LoopStats.slipped`) rather than running a burst that
 would delay the serial I/O.  Simulated time therefore never runs ahead of the
-wall clock and lags it by at most one wake-up.
+wall clock and lags it by at most one wake-up.  Measured on the shared 2-core
+machine (``benchmarks/virtual_robot_timing.py``, 20 s, camera streaming, a host
+driving at 100 Hz, load average 2.4): wake-up interval median 1.00 ms, 99th
+percentile 3.5 ms, worst 87 ms; 1.09 samples per wake-up on average, none
+slipped.  So the LLC sees its exact 1 ms sample in simulated time, and the
+wall-clock jitter only delays when its bytes leave, by a few ms at the 99th
+percentile.
 
 Baud rate.  A pseudo-terminal moves bytes instantly, so the line is modelled:
 a byte from the host becomes visible to the MCU ``10 / baudrate`` s after the
