@@ -45,6 +45,7 @@ GREEN_BGR = (60, 185, 50)
 _SHIFT = 4                      # sub-pixel bits of the cv2 drawing functions
 _SCALE = float(1 << _SHIFT)
 _SUPER = 4                      # supersampling factor of the anti-aliasing
+_NOISE_FIELDS = 8               # precomputed per-frame noise fields
 _CIRCLE = np.exp(1j * np.linspace(0.0, 2 * np.pi, 64, endpoint=False))
 
 
@@ -84,7 +85,9 @@ class SceneRenderer:
     rim : float
         Width of the dark chassis rim around the plate [m] (0: no rim).
     noise : float
-        Standard deviation of per-frame sensor noise [grey levels] (0: none).
+        Standard deviation of per-frame sensor noise [grey levels] (0: none).  Each frame
+        adds one of eight independent Gaussian fields drawn at construction, chosen at
+        random (drawing a fresh 640 x 480 x 3 field costs more than the rest of a frame).
 
     Examples
     --------
@@ -115,6 +118,8 @@ class SceneRenderer:
         self._light = self._light_field(w, h, lighting)
         self._raw = self._background(w, h, texture)
         self._background_image = self._blurred(self._raw)
+        self._noise_bank = (np.round(self._rng.normal(0.0, noise, (_NOISE_FIELDS, h, w, 3)))
+                            .astype(np.int16) if noise > 0 else None)
 
     # ------------------------------------------------------------------ static part
     @staticmethod
@@ -201,8 +206,8 @@ class SceneRenderer:
         pose : Pose or (x, y, theta) or None
             Robot pose in the world frame [m, m, rad]; None renders no robot.
         rng : numpy.random.Generator, optional
-            Source of the per-frame sensor noise (when ``noise > 0``); defaults to
-            the renderer's own generator.
+            Picks the per-frame noise field (when ``noise > 0``); defaults to the
+            renderer's own generator.
 
         Returns
         -------
@@ -213,9 +218,9 @@ class SceneRenderer:
         frame = self._background_image.copy()
         if p is not None:
             self._draw_robot(frame, p)
-        if self.noise > 0:
-            n = (rng or self._rng).normal(0.0, self.noise, frame.shape)
-            frame = np.clip(frame + n, 0, 255).astype(np.uint8)
+        if self._noise_bank is not None:
+            field = self._noise_bank[(rng or self._rng).integers(_NOISE_FIELDS)]
+            frame = cv2.add(frame, field, dtype=cv2.CV_8U)      # saturating
         return frame
 
     def _draw_robot(self, frame: np.ndarray, pose: tuple[float, float, float]) -> None:
