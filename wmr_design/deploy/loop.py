@@ -315,7 +315,7 @@ def _run(config: Config, client: RobotClient, cam: CameraSource, cal: Any, hlc: 
                 try:
                     if not marks or marks[0][0] > t_cap:
                         raise SensorError("frame older than the odometry kept")
-                    est.correct(marks[0][1], cam_pose)
+                    est.correct(marks.popleft()[1], cam_pose)  # its mark is used up
                 except SensorError:
                     est.x, est.y, est.theta = cam_pose
             if client.error is not None:
