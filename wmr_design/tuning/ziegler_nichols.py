@@ -87,6 +87,38 @@ class PIDGains:
     def to_dict(self) -> dict[str, float]:
         return {"kp": self.kp, "ki": self.ki, "kd": self.kd}
 
+    def transfer_function(self, sample_time: float | None = None) -> control.TransferFunction:
+        """The controller as a python-control transfer function, error -> output.
+
+        Continuous (``sample_time`` None): ``k_p + k_i / s + k_d s``.  Discrete at
+        ``sample_time`` T_s, the forms of the runtime controllers (no saturation):
+        the integral of eq 24, ``T_s sum_{k <= n} e(k)`` (the sum includes the
+        current sample), ``k_i T_s z / (z - 1)``; the backward difference of
+        eq 6, ``k_d (z - 1) / (T_s z)``.  E.g. ``control.feedback(C * G, 1)`` is
+        the unit-feedback loop with a plant G of the same sample time.
+
+        Raises
+        ------
+        ZieglerNicholsError
+            If ``sample_time`` is not a number > 0.
+        """
+        kp, ki, kd = float(self.kp), float(self.ki), float(self.kd)
+        if sample_time is None:
+            if ki == 0.0:
+                return control.tf([kd, kp] if kd else [kp], [1.0], 0)
+            return control.tf([kd, kp, ki] if kd else [kp, ki], [1.0, 0.0], 0)
+        ts = float(sample_time)
+        if not ts > 0.0:
+            raise ZieglerNicholsError(f"sample_time: expected a number > 0 s, got {sample_time!r}")
+        d = kd / ts
+        if ki == 0.0 and kd == 0.0:
+            return control.tf([kp], [1.0], ts)
+        if kd == 0.0:
+            return control.tf([kp + ki * ts, -kp], [1.0, -1.0], ts)
+        if ki == 0.0:
+            return control.tf([kp + d, -d], [1.0, 0.0], ts)
+        return control.tf([kp + ki * ts + d, -kp - 2.0 * d, d], [1.0, -1.0, 0.0], ts)
+
 
 def ultimate_rules(ku: float, tu: float) -> dict[str, PIDGains]:
     """Ziegler-Nichols ultimate-gain rules: P, PI and PID gains from K_u and T_u [s]."""
