@@ -63,7 +63,8 @@ def _pyvisgraph(polygons):
 
 @pytest.mark.benchmark(group="plan-20-obstacles")
 def test_ours_grow_visibility_astar(benchmark):
-    plan = benchmark(plan_path, OBSTACLES, START, GOAL, CFG, arena=ARENA)
+    plan = benchmark.pedantic(plan_path, args=(OBSTACLES, START, GOAL, CFG),
+                              kwargs={"arena": ARENA}, rounds=60, warmup_rounds=3)
     MEDIANS["ours"] = benchmark.stats.stats.median
     LENGTHS["ours"] = plan.length
     benchmark.extra_info.update(median_ms=MEDIANS["ours"] * 1e3, nodes=len(plan.graph.nodes),
