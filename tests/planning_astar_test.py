@@ -44,7 +44,7 @@ def _dijkstra_length(adjacency, source, target):
     return dijkstra(graph, directed=False, indices=source)[target]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(maps())
 def test_path_is_collision_free_and_as_short_as_dijkstra_on_the_same_matrix(m):
     polys, start, goal = m

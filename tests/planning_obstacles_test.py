@@ -30,7 +30,7 @@ def polygons(draw):
     return poly
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(polygons())
 def test_grown_polygon_contains_the_exact_round_growth_and_stays_within_the_mitre_bound(poly):
     fs = grow_obstacles([poly], BIG, CFG)

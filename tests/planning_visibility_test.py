@@ -81,7 +81,7 @@ def _brute_force_visible(nodes, polygons, tol=1e-9):
     return vis, grazing
 
 
-@settings(max_examples=35, deadline=None)
+@settings(max_examples=120, deadline=None)
 @given(maps())
 def test_adjacency_matches_shapely_pair_by_pair(m):
     polys, pts = m
@@ -96,7 +96,7 @@ def test_adjacency_matches_shapely_pair_by_pair(m):
     assert not np.any(~ours & ref & ~grazing)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(maps())
 def test_adjacency_is_symmetric_euclidean_with_inf_diagonal(m):
     polys, pts = m

@@ -6,7 +6,8 @@ the grown configuration space" (paper 2.2).  Here:
 
 1. each obstacle polygon is grown by ``r = geometry.robot_radius + geometry.safety_margin``
    with mitred corners (``planning.mitre_limit``): the grown polygon keeps one vertex per
-   corner (the visibility graph stays small) and contains the exact, round-cornered grown
+   corner (two where a sharp corner is bevelled), so the visibility graph stays small,
+   and it contains the exact, round-cornered grown
    obstacle, so a path clear of it keeps the robot's whole disc clear;
 2. grown obstacles that overlap, touch, or are closer than ``planning.merge_gap`` are
    merged: their union is closed (dilated by half the gap, eroded back), which fills the
