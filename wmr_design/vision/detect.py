@@ -170,8 +170,9 @@ def _blobs(mask: np.ndarray) -> tuple[np.ndarray, list[tuple[int, int, int, int]
     """Pixel areas and bounding boxes (u, v, w, h) of the outer blobs of a binary mask.
 
     ``cv2.findContours`` is several times faster than a connected-component labelling
-    of the whole frame; the area of a blob is its polygon area plus half its
-    perimeter plus one (Pick's theorem for the pixel centres on and inside it).
+    of the whole frame.  The area approximates the blob's pixel count: the area of the
+    contour through its boundary pixels' centres plus half the contour's length plus
+    one (Pick's theorem, with the length standing in for the boundary pixel count).
     """
     contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
     areas = np.array([cv2.contourArea(c) + 0.5 * cv2.arcLength(c, True) + 1.0 for c in contours])
@@ -225,14 +226,12 @@ def _find_markers(img: np.ndarray, hsv: np.ndarray, offset: np.ndarray, config: 
                             f"{best:.2f} times that): the robot is not in the frame")
     green = cv2.inRange(hsv, (vs.green_hue_low, lo_s, lo_v), (vs.green_hue_high, 255, 255))
     gareas, gboxes = _blobs(green)
-    if len(gareas):
-        gcentres = np.array([(u + w / 2.0, v + h / 2.0) for u, v, w, h in gboxes]) + offset
-        gexpected = math.pi * (m.green_diameter / 2) ** 2 / cal.metres_per_pixel(gcentres) ** 2
-        big = np.flatnonzero(gareas >= 0.25 * gexpected)
-        gworld = cal.pixel_to_world(gcentres[big])
-    for i in ok[np.argsort(np.abs(np.log(ratio[ok])))]:
-        if len(gareas) == 0 or len(big) == 0:
-            break
+    gcentres = np.array([(u + w / 2.0, v + h / 2.0) for u, v, w, h in gboxes]).reshape(-1, 2)
+    gcentres += offset
+    gexpected = math.pi * (m.green_diameter / 2) ** 2 / cal.metres_per_pixel(gcentres) ** 2
+    big = np.flatnonzero(gareas >= 0.25 * gexpected)       # not a speck of noise
+    gworld = cal.pixel_to_world(gcentres[big])
+    for i in ok[np.argsort(np.abs(np.log(ratio[ok])))] if len(big) else ():
         r = _centroid(img, red, boxes[i], 2)
         dev = np.abs(np.hypot(*(gworld - cal.pixel_to_world(r + offset)).T) / m.green_offset - 1.0)
         j = int(np.argmin(dev))
