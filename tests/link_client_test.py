@@ -226,3 +226,34 @@ def test_link_imports_nothing_heavy():
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_socket_url_reaches_a_tcp_peer():
+    """``socket://host:port`` (a serial-over-TCP bridge) works like a port."""
+    import socket
+
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+    got = []
+
+    def peer():
+        conn, _ = server.accept()
+        with conn:
+            conn.settimeout(2.0)
+            data = conn.recv(4096)
+            got.append(data)
+            conn.sendall(P.encode(P.Pong(token=7, mcu_time=1), 0))
+
+    t = threading.Thread(target=peer, daemon=True)
+    t.start()
+    try:
+        transport = SerialTransport(f"socket://127.0.0.1:{port}")
+        with RobotClient(transport) as client:
+            deadline = time.monotonic() + 2.0
+            while client.counters.received < 1 and time.monotonic() < deadline:
+                time.sleep(0.01)
+            assert client.counters.received == 1
+    finally:
+        t.join(3.0)
+        server.close()
+    assert got and got[0][:1] == b"\x00"  # the resynchronising delimiter arrived first
