@@ -224,19 +224,30 @@ def _find_markers(img: np.ndarray, hsv: np.ndarray, offset: np.ndarray, config: 
         raise RobotNotFound(f"no red blob has the red marker's area (expected {expected[0]:.0f} "
                             f"px +-{vs.red_area_tolerance:.0%}; the closest blob has "
                             f"{best:.2f} times that): the robot is not in the frame")
-    green = cv2.inRange(hsv, (vs.green_hue_low, lo_s, lo_v), (vs.green_hue_high, 255, 255))
-    gareas, gboxes = _blobs(green)
-    gcentres = np.array([(u + w / 2.0, v + h / 2.0) for u, v, w, h in gboxes]).reshape(-1, 2)
-    gcentres += offset
-    gexpected = math.pi * (m.green_diameter / 2) ** 2 / cal.metres_per_pixel(gcentres) ** 2
-    big = np.flatnonzero(gareas >= 0.25 * gexpected)       # not a speck of noise
-    gworld = cal.pixel_to_world(gcentres[big])
-    for i in ok[np.argsort(np.abs(np.log(ratio[ok])))] if len(big) else ():
+    reach = m.green_offset * (1 + vs.green_offset_tolerance) + m.green_diameter
+    for i in ok[np.argsort(np.abs(np.log(ratio[ok])))]:
         r = _centroid(img, red, boxes[i], 2)
+        # the green marker is searched for only within its reach of this red blob
+        half = int(np.ceil(reach / mpp[i])) + 2
+        u0, v0 = max(int(r[0]) - half, 0), max(int(r[1]) - half, 0)
+        u1, v1 = min(int(r[0]) + half + 1, img.shape[1]), min(int(r[1]) + half + 1, img.shape[0])
+        green = cv2.inRange(hsv[v0:v1, u0:u1], (vs.green_hue_low, lo_s, lo_v),
+                            (vs.green_hue_high, 255, 255))
+        gareas, gboxes = _blobs(green)
+        if len(gareas) == 0:
+            continue
+        gcentres = np.array([(u + w / 2.0, v + h / 2.0) for u, v, w, h in gboxes])
+        gcentres += offset + [u0, v0]
+        gexpected = math.pi * (m.green_diameter / 2) ** 2 / cal.metres_per_pixel(gcentres) ** 2
+        big = np.flatnonzero(gareas >= 0.25 * gexpected)     # not a speck of noise
+        if len(big) == 0:
+            continue
+        gworld = cal.pixel_to_world(gcentres[big])
         dev = np.abs(np.hypot(*(gworld - cal.pixel_to_world(r + offset)).T) / m.green_offset - 1.0)
         j = int(np.argmin(dev))
         if dev[j] <= vs.green_offset_tolerance:
-            return r + offset, _centroid(img, green, gboxes[big[j]], 1) + offset
+            g = _centroid(img[v0:v1, u0:u1], green, gboxes[big[j]], 1)
+            return r + offset, g + offset + [u0, v0]
     raise RobotNotFound(f"found a red marker of the right area but no green marker "
                         f"{m.green_offset:.3f} m (+-{vs.green_offset_tolerance:.0%}) from it; "
                         "check vision.green_hue_low/high and markings.green_offset")
@@ -293,14 +304,23 @@ def detect_pose(image: np.ndarray, config: Config,
 # --------------------------------------------------------------------------- obstacles
 
 def _grow_half_pixel(poly: np.ndarray) -> np.ndarray:
-    """Move each edge of a pixel polygon half a pixel outward (mitred vertices)."""
-    import shapely
+    """Move each edge of a pixel polygon half a pixel outward (mitred vertices).
 
-    grown = shapely.Polygon(poly).buffer(0.5, join_style="mitre", mitre_limit=2.0)
-    if grown.geom_type != "Polygon" or grown.is_empty:
+    Vertex k moves by the mitre vector ``0.5 (n1 + n2) / (1 + n1.n2)`` (to where the
+    two shifted edge lines meet), n1 and n2 being the outward unit normals of its edges;
+    at a needle-sharp corner the move is capped at 2 px along the bisector.
+    """
+    e = np.roll(poly, -1, axis=0) - poly
+    length = np.hypot(e[:, 0], e[:, 1])
+    if np.any(length == 0):
         return poly
-    grown = grown.simplify(0.1)  # drop the near-duplicate vertices of bevelled corners
-    return np.asarray(grown.exterior.coords)[:-1]
+    twice_area = np.sum(poly[:, 0] * np.roll(poly[:, 1], -1) - np.roll(poly[:, 0], -1) * poly[:, 1])
+    n = np.column_stack([e[:, 1], -e[:, 0]]) / length[:, None] * np.sign(twice_area)
+    n_prev = np.roll(n, 1, axis=0)
+    cos1 = np.maximum(1.0 + np.sum(n * n_prev, axis=1), 1e-12)     # 1 + n1.n2 = 2 cos^2
+    move = 0.5 * (n + n_prev) / cos1[:, None]
+    size = np.hypot(move[:, 0], move[:, 1])
+    return poly + move * np.minimum(1.0, 2.0 / np.maximum(size, 1e-12))[:, None]
 
 
 def detect_scene(image: np.ndarray, config: Config,
