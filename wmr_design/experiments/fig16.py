@@ -3,9 +3,9 @@
 Both runs use AFT-PD on the default trajectory, the same seed and the same start,
 displaced ``config.disturbance.initial_offset`` to the left of the first segment;
 only the fusion weight of eq 22 differs (fixed ``hlc.fusion_k`` or the Table 4
-tuner).  Reported: the time to return to the path (longest excursion beyond
-``sim.path_tolerance``), the mean distance from the path over the run, and the
-eq 5 errors.
+tuner).  Reported: the first return to the path (first sample within
+``sim.path_tolerance``), the longest excursion, the mean distance from the path
+over the run, and the eq 5 errors.
 """
 
 from __future__ import annotations
@@ -34,13 +34,17 @@ class Fig16Result:
     offset: float
 
     def to_dict(self) -> dict[str, Any]:
-        """Time to return and mean distance from the path of both runs."""
+        """First return to the path (first sample within ``sim.path_tolerance``), the
+        longest excursion, and the distances from the path and the goal of both runs."""
         out = {"offset": self.offset}
         for name, r in (("fixed_k", self.fixed), ("adaptive_k", self.adaptive)):
             ttr = r.metrics.time_to_return
-            out[name] = {"time_to_return": None if math.isinf(ttr) else ttr,
+            back = np.flatnonzero(r.distance <= r.path_tolerance)
+            out[name] = {"first_return": float(r.t[back[0]]) if back.size else None,
+                         "time_to_return": None if math.isinf(ttr) else ttr,
                          "mean_distance": float(np.mean(r.distance)),
                          "final_distance": float(r.distance[-1]),
+                         "goal_distance": r.metrics.goal_distance,
                          **r.metrics.to_dict()}
         return out
 

@@ -7,8 +7,8 @@ the same seed for every particle) and scored by eq 9 accumulated over the run,
 fitness = 1 / (1 + mean_n e_theta(n)^2); the PSO minimises the equivalent cost
 J = mean_n e_theta(n)^2 (DESIGN.md).  Table 7 then judges the winner on the same
 step test.  ``n_iterations`` of ``config.pso`` (50) is the budget; the result
-records whether the global best stopped improving (``converged``: no gain larger
-than 1e-6 relative over the last 10 iterations).
+records whether the global best stopped improving (``converged``: it improved by
+less than 0.1 % over the last 10 iterations).
 
 PD_x and PD_y are *not* tuned here: the step test does not excite them (the
 robot turns in place), and a batched path-tracking cost for them is not built
@@ -102,7 +102,7 @@ def pso_tuning(config: Config | None = None, *, seed: int | None = None,
     res = pso_minimize(lambda X: step_cost(config, X, seed=seed), 2, settings, vectorized=True)
     h = np.asarray(res.history, dtype=float)
     tail = h[-11:] if h.size > 10 else h
-    converged = bool(tail[0] - tail[-1] <= 1e-6 * max(abs(tail[0]), 1e-300))
+    converged = bool(tail[0] - tail[-1] <= 1e-3 * abs(tail[0]))
     kp, kd = (float(v) for v in res.best_position)
     c = config.hlc
     gains = ((c.pd_x.kp, c.pd_x.kd), (c.pd_y.kp, c.pd_y.kd), (kp, kd))

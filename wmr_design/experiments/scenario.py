@@ -15,7 +15,8 @@ from typing import Any
 
 from ..config import Config, Scenario, default_scenario
 
-__all__ = ["CONTROLLERS", "ExperimentError", "default_trajectory", "make_controller"]
+__all__ = ["CONTROLLERS", "ExperimentError", "default_trajectory", "make_controller",
+           "diagnostic_config"]
 
 #: Controller names of the CLI and the tables.
 CONTROLLERS = ("pd", "pso-pd", "aft-pd")
@@ -65,3 +66,21 @@ def make_controller(name: str, config: Config, *, pso_gains: Any = None,
                                   "wmr_design.experiments.pso_tuning.pso_tuning(config) first")
         return PSOPD.from_config(config, gains=pso_gains, adaptive_fusion=adaptive_fusion)
     raise ExperimentError(f"controller: expected one of {', '.join(CONTROLLERS)}, got {name!r}")
+
+
+def diagnostic_config(config: Config) -> Config:
+    """``config`` with PI_offset off and the reference in "timed" mode.
+
+    Not the paper's configuration: a diagnostic.  With the defaults the simulated
+    robot does not drive the planned path, for two reasons outside the simulator:
+    PI_offset (eq 25-26, Table 5 gains, output added to the wheel errors) chatters
+    at the sampling rate on the robot model, and the "nearest" reference never
+    advances through a turn in place (every way-point of the turn is at the same
+    position).  The report runs the path experiments a second time with both
+    bypassed, labelled as such, so the high-level controllers can be compared.
+    """
+    import dataclasses
+
+    return dataclasses.replace(config,
+                               llc=dataclasses.replace(config.llc, use_offset=False),
+                               hlc=dataclasses.replace(config.hlc, reference_mode="timed"))

@@ -40,6 +40,9 @@ class SimulationMetrics:
         (:func:`wmr_design.sim.metrics.time_to_return`); ``inf`` if it never returns.
     reached_goal : bool
         The robot ended within the goal tolerance of the path's last vertex.
+    goal_distance : float
+        Distance from the robot's final position to the goal [m] (small errors with a
+        large goal distance mean the reference waited for a robot that did not move).
     duration_s : float
         Simulated time [s].
     """
@@ -49,6 +52,7 @@ class SimulationMetrics:
     e_theta: ErrorMetrics
     time_to_return: float
     reached_goal: bool
+    goal_distance: float
     duration_s: float
 
     def to_dict(self) -> dict[str, Any]:
@@ -57,7 +61,8 @@ class SimulationMetrics:
         return {"e_x": self.e_x.to_dict(), "e_y": self.e_y.to_dict(),
                 "e_theta": self.e_theta.to_dict(),
                 "time_to_return": None if math.isinf(ttr) else ttr,
-                "reached_goal": bool(self.reached_goal), "duration_s": self.duration_s}
+                "reached_goal": bool(self.reached_goal), "goal_distance": self.goal_distance,
+                "duration_s": self.duration_s}
 
 
 @dataclass(frozen=True)
@@ -136,11 +141,13 @@ class SimulationResult:
         e_x, e_y, e_th = pose_errors(self.x, self.y, self.theta, self.x_d, self.y_d, self.theta_d)
         d = distance_to_path(self.path, self.x, self.y)
         goal = np.asarray(self.path)[-1]
-        reached = bool(math.hypot(self.x[-1] - goal[0], self.y[-1] - goal[1]) <= self.goal_tolerance)
+        goal_distance = float(math.hypot(self.x[-1] - goal[0], self.y[-1] - goal[1]))
         m = SimulationMetrics(e_x=error_metrics(e_x), e_y=error_metrics(e_y),
                               e_theta=error_metrics(e_th),
                               time_to_return=time_to_return(self.t, d, self.path_tolerance),
-                              reached_goal=reached, duration_s=float(self.t[-1] - self.t[0]))
+                              reached_goal=goal_distance <= self.goal_tolerance,
+                              goal_distance=goal_distance,
+                              duration_s=float(self.t[-1] - self.t[0]))
         for name, value in (("e_x", e_x), ("e_y", e_y), ("e_theta", e_th), ("distance", d),
                             ("metrics", m)):
             object.__setattr__(self, name, value)

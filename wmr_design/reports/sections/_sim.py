@@ -46,3 +46,19 @@ def trajectory(config: Config, scenario: Any) -> Any:
 
 #: Run length of the path runs in ``report --quick`` [s] (the start of the path only).
 QUICK_DURATION = 4.0
+
+
+DIAGNOSTIC_NOTE = ("**Diagnostic variant** (second table, figures named `*_diagnostic`; not the "
+                   "paper's configuration): PI_offset off and the "
+                   "reference in timed mode (`wmr_design.experiments.scenario.diagnostic_config`).  "
+                   "With the defaults the simulated robot does not drive the path: PI_offset with "
+                   "the Table 5 gains chatters at the sampling rate on our model, and the nearest "
+                   "way-point never advances through a turn in place.  The PSO-PD gains of this "
+                   "variant are tuned on it.")
+
+
+def variants(config: Config) -> list[tuple[str, str, Config]]:
+    """(suffix, label, config) of the default run and the diagnostic run."""
+    from ...experiments.scenario import diagnostic_config
+
+    return [("", "defaults", config), ("_diagnostic", "diagnostic", diagnostic_config(config))]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import QUICK_DURATION, how, trajectory
+from ._sim import DIAGNOSTIC_NOTE, QUICK_DURATION, how, trajectory, variants
 
 TITLE = "Fig 16: displaced start, fixed k = 0.5 vs adaptive fusion"
 
@@ -12,17 +12,32 @@ def build(ctx: ReportContext) -> Section:
     from ...experiments.fig16 import fig16
 
     cfg = ctx.config
-    res = fig16(cfg, seed=ctx.seed, trajectory=trajectory(cfg, ctx.scenario),
-                duration=QUICK_DURATION if ctx.quick else None)
-    d = res.to_dict()
-    rows = [[name, d[key]["time_to_return"] if d[key]["time_to_return"] is not None else "never",
-             d[key]["mean_distance"], d[key]["final_distance"]]
-            for name, key in (("fixed k = 0.5", "fixed_k"), ("adaptive k (Table 4)", "adaptive_k"))]
-    table = Table(["fusion", "time to return to path (s)", "mean distance from path (m)",
-                   "final distance (m)"], rows)
+    tables, figures, parts = {}, {}, []
+    for suffix, label, vcfg in variants(cfg):
+        res = fig16(vcfg, seed=ctx.seed, trajectory=trajectory(vcfg, ctx.scenario),
+                    duration=QUICK_DURATION if ctx.quick else None)
+        d = res.to_dict()
+        never = lambda v: "never" if v is None else v  # noqa: E731
+        rows = [[name, never(d[key]["first_return"]), never(d[key]["time_to_return"]),
+                 d[key]["mean_distance"], d[key]["final_distance"], d[key]["goal_distance"]]
+                for name, key in (("fixed k = 0.5", "fixed_k"), ("adaptive k (Table 4)",
+                                                                 "adaptive_k"))]
+        tables["fig16" + suffix] = Table(["fusion", "first return to path (s)",
+                                          "longest excursion (s)",
+                                          "mean distance from path (m)", "final distance (m)",
+                                          "final distance to goal (m)"], rows)
+        figures["fig16" + suffix] = res.plot()
+        fk, ak = d["fixed_k"]["mean_distance"], d["adaptive_k"]["mean_distance"]
+        verdict = ("Adaptive k keeps the robot closer to the path than fixed k, as in the paper."
+                   if ak < fk else "**Our result disagrees with the paper:** adaptive k does not "
+                   "keep the robot closer to the path than fixed k here.")
+        head = DIAGNOSTIC_NOTE + "  " if suffix else "**Defaults** (first table and figures below).  "
+        parts.append(head + verdict)
     text = (f"AFT-PD on the default path, the robot starting {res.offset:g} m to the left of the "
-            f"first way-point; the time to return is the longest time spent more than "
-            f"{cfg.sim.path_tolerance:g} m from the path.  The paper reports (qualitatively) a "
-            "slow convergence with a constant 0.04 m offset for fixed k and a quick return for "
-            "adaptive k.  " + how(cfg, ctx.seed))
-    return Section(markdown=text, tables={"fig16": table}, figures={"fig16": res.plot()})
+            "first way-point; the first return is the first time the robot is within "
+            f"{cfg.sim.path_tolerance:g} m of the path, the longest excursion the longest time "
+            "spent farther (\"never\" if the robot is off the path at the end of the run, e.g. "
+            "past the goal).  The paper reports (qualitatively) a slow convergence with "
+            "a constant 0.04 m offset for fixed k and a quick return for adaptive k.  "
+            + how(cfg, ctx.seed) + "\n\n" + "\n\n".join(parts))
+    return Section(markdown=text, tables=tables, figures=figures)

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from ..build import ReportContext, Section, Table, fmt
+import numpy as np
+
+from ..build import ReportContext, Section, Table
 from ._sim import how
 
 TITLE = "Table 6 and Figs 13-15: motor velocity difference without and with PI_offset"
@@ -12,27 +14,33 @@ def build(ctx: ReportContext) -> Section:
     from ...experiments.table6 import PAPER_TABLE6, table6
 
     cfg = ctx.config
-    duration = 3.0 if ctx.quick else None
-    res = table6(cfg, seed=ctx.seed, duration=duration)
+    res = table6(cfg, seed=ctx.seed, duration=3.0 if ctx.quick else None)
     rows = []
     for key, run in (("without", res.without), ("with", res.with_offset)):
         p = PAPER_TABLE6[key]
+        true = run.omega_l - run.omega_r
         rows.append([run.label, run.metrics.ame, run.metrics.rmse, p.ame, p.rmse,
-                     run.to_dict()["true_difference_rmse"]])
-    table = Table(["Control structure", "AME ours (rad/s)", "RMSE ours", "AME paper",
-                   "RMSE paper", "RMSE of the true difference (ours)"], rows)
-    better = res.with_offset.metrics.rmse < res.without.metrics.rmse
+                     float(np.max(np.abs(true))), float(np.sqrt(np.mean(true ** 2))),
+                     float(np.mean(run.omega_l[run.t >= run.t[-1] / 2]))])
+    table = Table(["Control structure", "AME ours (rad/s)", "RMSE ours", "AME paper (rad/s)",
+                   "RMSE paper", "true AME (rad/s)", "true RMSE", "mean omega_l, 2nd half"],
+                  rows)
+    enc_better = res.with_offset.metrics.rmse < res.without.metrics.rmse
+    true_better = rows[1][6] < rows[0][6]
     text = (f"Both wheels commanded at {res.wheel_speed:g} rad/s (v = {res.wheel_speed:g} R, "
-            f"omega_c = 0) for {res.without.t[-1]:g} s, no high-level controller; AME and RMSE "
-            "of the MCU's encoder estimates N_l - N_r over the whole run.  "
-            + how(cfg, ctx.seed) + "\n\n"
-            + ("In our simulation PI_offset reduces the difference, as in the paper."
-               if better else
-               "**Our result disagrees with the paper:** with the Table 5 gains PI_offset does "
-               "not reduce the difference in our simulation.")
-            + "  Plainly: with the Table 5 gains taken as rad/s -> PWM counts and the "
-              f"{cfg.encoder.speed_window * 1e3:g} ms moving-window speed estimate, the wheel "
-              "loops of our model limit-cycle (the window's lag), so both rows are dominated "
-              "by that oscillation; see the true-difference column.")
-    return Section(markdown=text, tables={"table6": table},
-                   figures=res.plot())
+            f"omega_c = 0) for {res.without.t[-1]:g} s, no high-level controller.  AME and RMSE "
+            "of the MCU's encoder estimates N_l - N_r over the whole run (start-up included), "
+            "as the paper measures; beside them the same for the true wheel-speed difference "
+            "of the model, which the encoder estimate's quantisation "
+            f"({2 * np.pi / cfg.encoder.counts_per_wheel_rev / cfg.encoder.speed_window:.2f} "
+            "rad/s per count) hides.  " + how(cfg, ctx.seed) + "\n\n"
+            + ("PI_offset reduces the true difference, as in the paper."
+               if true_better else
+               "**Our result disagrees with the paper:** PI_offset (Table 5 gains, its output "
+               "added to the wheel errors as eq 26 is printed) does not reduce the true "
+               "difference in our model; it makes the two wheel loops chatter at the sampling "
+               "rate (see the mean speed column and Fig 14).")
+            + ("" if enc_better == true_better else
+               "  The encoder-estimate columns rank the two rows the other way: they are "
+               "dominated by quantisation."))
+    return Section(markdown=text, tables={"table6": table}, figures=res.plot())

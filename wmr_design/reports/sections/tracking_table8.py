@@ -3,16 +3,20 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import QUICK_DURATION, how, pso, trajectory
+from ._sim import DIAGNOSTIC_NOTE, QUICK_DURATION, how, pso, trajectory, variants
 
 TITLE = "Table 8 and Figs 19-22: path tracking, cases A, B, C"
 
+HEADER = ["Controller", "Case", "e_x AME (m)", "e_x RMSE", "e_y AME (m)", "e_y RMSE",
+          "e_theta AME (rad)", "e_theta RMSE", "paper e_x AME", "paper e_x RMSE",
+          "paper e_y AME", "paper e_y RMSE", "paper e_theta AME", "paper e_theta RMSE",
+          "reached goal", "final distance to goal (m)"]
 
-def build(ctx: ReportContext) -> Section:
+
+def _run(ctx: ReportContext, cfg):
     from ...experiments.scenario import LABELS
     from ...experiments.table8 import PAPER_TABLE8, table8
 
-    cfg = ctx.config
     traj = trajectory(cfg, ctx.scenario)
     res = table8(cfg, pso_gains=pso(cfg, ctx.seed, ctx.quick).gains, seed=ctx.seed,
                  trajectory=traj, duration=QUICK_DURATION if ctx.quick else None)
@@ -22,14 +26,31 @@ def build(ctx: ReportContext) -> Section:
         paper = PAPER_TABLE8.get((ctrl, case))
         pv = [v for pair in paper for v in pair] if paper else ["-"] * 6
         rows.append([LABELS[ctrl], case, m.e_x.ame, m.e_x.rmse, m.e_y.ame, m.e_y.rmse,
-                     m.e_theta.ame, m.e_theta.rmse, *pv, m.reached_goal])
-    header = ["Controller", "Case", "e_x AME (m)", "e_x RMSE", "e_y AME (m)", "e_y RMSE",
-              "e_theta AME (rad)", "e_theta RMSE", "paper e_x AME", "paper e_x RMSE",
-              "paper e_y AME", "paper e_y RMSE", "paper e_theta AME", "paper e_theta RMSE",
-              "reached goal"]
-    aft = [res.runs[("aft-pd", c)].metrics.e_y.rmse for c in "ABC" if ("aft-pd", c) in res.runs]
-    pso_ = [res.runs[("pso-pd", c)].metrics.e_y.rmse for c in "ABC" if ("pso-pd", c) in res.runs]
-    agree = all(a < p for a, p in zip(aft, pso_))
+                     m.e_theta.ame, m.e_theta.rmse, *pv, m.reached_goal, m.goal_distance])
+    cases = [c for c in "ABC" if ("aft-pd", c) in res.runs and ("pso-pd", c) in res.runs]
+    agree = all(res.runs[("aft-pd", c)].metrics.e_y.rmse < res.runs[("pso-pd", c)].metrics.e_y.rmse
+                for c in cases)
+    reached = all(r.metrics.reached_goal for r in res.runs.values())
+    return res, traj, Table(HEADER, rows), agree, reached
+
+
+def build(ctx: ReportContext) -> Section:
+    cfg = ctx.config
+    tables, figures, parts = {}, {}, []
+    for suffix, label, vcfg in variants(cfg):
+        res, traj, table, agree, reached = _run(ctx, vcfg)
+        tables["table8" + suffix] = table
+        figures.update({name + suffix: fig for name, fig in res.plot().items()})
+        verdict = ("AFT-PD has the smaller e_y RMSE than PSO-PD in every case, as in the paper."
+                   if agree else "**Our result disagrees with the paper:** AFT-PD does not have "
+                   "the smaller e_y RMSE than PSO-PD in every case here.")
+        if not reached and not ctx.quick:
+            verdict += ("  **The robot does not reach the goal in every run**, so small errors "
+                        "there mean the nearest-way-point reference waited for a robot that "
+                        "did not move (see the final distance to the goal).")
+        head = DIAGNOSTIC_NOTE + "  " if suffix else "**Defaults** (first table and figures below).  "
+        parts.append(head + verdict
+                     + f"  Table `table8{suffix}`, figures `fig19{suffix}`-`fig22{suffix}`.")
     text = (f"The planned default path ({len(traj.path)} vertices, {traj.duration:.1f} s timing "
             "law, turning in place at the vertices), every controller with the identical "
             "trajectory, start, seed, camera-noise stream and case C perturbation sequence "
@@ -37,12 +58,8 @@ def build(ctx: ReportContext) -> Section:
             f"{cfg.disturbance.perturbation_hold:g} s); case B carries "
             f"{cfg.chassis.payload_mass:g} kg in the model.  Errors are eq 5 of the true pose "
             "against the selected way-point: e_x is along the robot's heading and e_y across it "
-            "(the paper calls them lateral and longitudinal).  " + how(cfg, ctx.seed) + "\n\n"
-            + ("AFT-PD has the smaller e_y RMSE than PSO-PD in every case, as in the paper."
-               if agree else
-               "**Our result disagrees with the paper:** AFT-PD does not beat PSO-PD in every "
-               "case here (see the table).")
-            + "  Our errors are far larger than the paper's because the low-level wheel loops "
-              "limit-cycle in our model (see the Table 6 section), so the robot does not follow "
-              "the timing law closely.")
-    return Section(markdown=text, tables={"table8": Table(header, rows)}, figures=res.plot())
+            "(the paper calls them lateral and longitudinal).  " + how(cfg, ctx.seed)
+            + ("  Quick report: each run is cut to the first "
+               f"{QUICK_DURATION:g} s." if ctx.quick else "")
+            + "\n\n" + "\n\n".join(parts))
+    return Section(markdown=text, tables=tables, figures=figures)
