@@ -141,3 +141,14 @@ def test_trajectory_of_the_default_plan_keeps_out_of_the_grown_obstacles():
     d = tr.to_dict()
     assert d["n_waypoints"] == len(tr) and d["max_v"] <= TS.cruise_speed + 1e-12
     assert len(tr.to_dict(samples=True)["x"]) == len(tr)
+
+
+def test_plot_draws_the_path_the_speeds_and_the_wheel_speeds():
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    tr = build_trajectory(ZIGZAG, CFG, dt=1e-2)
+    axes = tr.plot(Figure().subplots(1, 3))
+    assert [len(ax.lines) for ax in axes] == [2, 2, 2]
+    np.testing.assert_array_equal(axes[2].lines[0].get_ydata(), tr.omega_l)
