@@ -36,7 +36,7 @@ from .closed_loop import _MODELS, SimulationError
 from .disturbances import stream
 from .sensors import OverheadCamera, WheelEncoders
 
-__all__ = ["BatchTick", "step_responses"]
+__all__ = ["BatchTick", "step_responses", "path_runs"]
 
 _TWO_PI = 2.0 * math.pi
 
@@ -97,16 +97,17 @@ def _sx_fuzzy(e, de, cells: list[float]):
 
 
 #: Tick-level inputs of the compiled tick (shared by all candidates).
-_TICK_PARAMS = ("first", "hlc_active", "filled", "ref_x", "ref_y", "ref_th", "ref_v", "ref_w")
+_TICK_PARAMS = ("first", "hlc_active", "filled", "perturbation")
 
 
-def _tick_function(config: Config, window: int, adaptive: bool) -> ca.Function:
-    """One simulation sample for one candidate as an SX Function ``tick(z, tp, g) -> z``.
+def _tick_function(config: Config, window: int, adaptive: bool, payload: bool) -> ca.Function:
+    """One simulation sample for one candidate as an SX Function ``tick(z, tp, g, r) -> z``.
 
-    z packs the loop state (see :data:`_Z`); tp the tick parameters
-    (:data:`_TICK_PARAMS`); g the six gains.  The operations are those of the
-    numpy reference in this module's history and of the runtime classes, in the
-    same order (so results agree bit for bit up to a rounding tie).
+    z packs the loop state (:data:`_NZ` numbers, then the encoder histories); tp the
+    tick parameters (:data:`_TICK_PARAMS`); g the six gains; r the candidate's
+    reference (x, y, theta, v, omega).  The operations are those of the runtime
+    classes and of :mod:`.sensors`, in the same order, so the results agree with the
+    scalar loop to the last bits (the tests check 1e-12).
     """
     from ..models.robot import robot_model
 
@@ -118,7 +119,9 @@ def _tick_function(config: Config, window: int, adaptive: bool) -> ca.Function:
     enc = WheelEncoders(config.encoder, dt)
     nz = _NZ + 2 * window
     z, tp, g = ca.SX.sym("z", nz), ca.SX.sym("tp", len(_TICK_PARAMS)), ca.SX.sym("g", 6)
-    first, active, filled, rx, ry, rth, rv, rw = (tp[i] for i in range(len(_TICK_PARAMS)))
+    r = ca.SX.sym("r", 5)
+    first, active, filled, pert = (tp[i] for i in range(len(_TICK_PARAMS)))
+    rx, ry, rth, rv, rw = (r[i] for i in range(5))
     x = z[0:7]
     ex_, ey_, eth = z[7], z[8], z[9]
     ox, oy, oth = z[10], z[11], z[12]
@@ -150,18 +153,19 @@ def _tick_function(config: Config, window: int, adaptive: bool) -> ca.Function:
     pe_new = [ca.if_else(active, e, p) for e, p in zip((e_x, e_y, e_t), pe)]
     # LLC: eq 4, 25, 26, 24
     inv_r, l_over_r = 1.0 / geo.wheel_radius, geo.half_track / geo.wheel_radius
-    a, b = v_cmd * inv_r, w_cmd * l_over_r
+    w_app = w_cmd + pert                              # case C perturbation of omega_c
+    a, b = v_cmd * inv_r, w_app * l_over_r
     wl_t, wr_t = a - b, a + b
     pwm_max = float(config.motors.left.pwm_max)
     if llc.use_offset:
-        delta, io_new = _sx_pi(w_cmd * (geo.track_width / geo.wheel_radius) + (n_l - n_r), io,
+        delta, io_new = _sx_pi(w_app * (geo.track_width / geo.wheel_radius) + (n_l - n_r), io,
                                llc.pi_offset.kp, llc.pi_offset.ki, dt, llc.offset_limit)
     else:
         delta, io_new = 0.0, io
     pl, il_new = _sx_pi((wl_t - n_l) - delta, il, llc.pi_left.kp, llc.pi_left.ki, dt, pwm_max)
     pr, ir_new = _sx_pi((wr_t - n_r) + delta, ir, llc.pi_right.kp, llc.pi_right.ki, dt, pwm_max)
     u = ca.vertcat(_sx_rint(pl), _sx_rint(pr))
-    x_next = model.step(x, u, model.params())        # payload-free: the step test is case A
+    x_next = model.step(x, u, model.params(payload=payload))     # case B: the payload
     # encoders (WheelEncoders.step) and odometry (PoseEstimator.update)
     wl, wr = x_next[3], x_next[4]
     h = 0.5 * dt
@@ -182,7 +186,7 @@ def _tick_function(config: Config, window: int, adaptive: bool) -> ca.Function:
     ox, oy, oth = ox + ds * ca.cos(ao), oy + ds * ca.sin(ao), oth + dth
     z_next = ca.vertcat(x_next, ex_, ey_, eth, ox, oy, oth, *pe_new, il_new, ir_new, io_new,
                         ang_l, ang_r, wl, wr, cl, cr, n_l, n_r, v_cmd, w_cmd, hist_l, hist_r)
-    return ca.Function("sim_tick", [z, tp, g], [z_next])
+    return ca.Function("sim_tick", [z, tp, g, r], [z_next])
 
 
 #: Size of the fixed part of the packed loop state z (the encoder history follows).
@@ -190,30 +194,116 @@ _NZ = 29
 
 
 class BatchTick:
-    """The compiled tick for n candidates: ``tick(Z, tp, G)`` with Z (n, nz), G (n, 6)."""
+    """The compiled tick for n candidates: ``tick(Z, tp, G, R)`` with Z (n, nz), tp the
+    shared tick parameters, G (n, 6) gains and R (n, 5) references."""
 
     _cache: dict[tuple, "BatchTick"] = {}
 
-    def __init__(self, config: Config, n: int, window: int, adaptive: bool) -> None:
-        one = _tick_function(config, window, adaptive)
+    def __init__(self, config: Config, n: int, window: int, adaptive: bool,
+                 payload: bool) -> None:
+        one = _tick_function(config, window, adaptive, payload)
         nz = one.size1_in(0)
-        zf, tp, gf = ca.MX.sym("Z", nz * n), ca.MX.sym("tp", len(_TICK_PARAMS)), ca.MX.sym("G", 6 * n)
-        out = one.map(n)(ca.reshape(zf, nz, n), ca.repmat(tp, 1, n), ca.reshape(gf, 6, n))
-        fn = ca.Function(f"sim_tick_batch{n}_{window}_{int(adaptive)}", [zf, tp, gf],
-                         [ca.reshape(out, nz * n, 1)])
+        zf, tp = ca.MX.sym("Z", nz * n), ca.MX.sym("tp", len(_TICK_PARAMS))
+        gf, rf = ca.MX.sym("G", 6 * n), ca.MX.sym("R", 5 * n)
+        out = one.map(n)(ca.reshape(zf, nz, n), ca.repmat(tp, 1, n), ca.reshape(gf, 6, n),
+                         ca.reshape(rf, 5, n))
+        fn = ca.Function(f"sim_tick_batch{n}_{window}_{int(adaptive)}{int(payload)}",
+                         [zf, tp, gf, rf], [ca.reshape(out, nz * n, 1)])
         self.n, self.nz = n, nz
         self._fast = FastStepper(fn)
 
     @classmethod
-    def get(cls, config: Config, n: int, window: int, adaptive: bool) -> "BatchTick":
+    def get(cls, config: Config, n: int, window: int, adaptive: bool,
+            payload: bool = False) -> "BatchTick":
         """A cached compiled tick."""
-        key = (config, int(n), int(window), bool(adaptive))
+        key = (config, int(n), int(window), bool(adaptive), bool(payload))
         if key not in cls._cache:
-            cls._cache[key] = cls(config, int(n), int(window), bool(adaptive))
+            cls._cache[key] = cls(config, int(n), int(window), bool(adaptive), bool(payload))
         return cls._cache[key]
 
-    def __call__(self, z: np.ndarray, tp: np.ndarray, g: np.ndarray) -> np.ndarray:
-        return self._fast(z.ravel(), tp, g.ravel()).reshape(self.n, self.nz)
+    def __call__(self, z: np.ndarray, tp: np.ndarray, g: np.ndarray, r: np.ndarray) -> np.ndarray:
+        return self._fast(z.ravel(), tp, g.ravel(), r.ravel()).reshape(self.n, self.nz)
+
+
+def _run(config: Config, g: np.ndarray, start: tuple[float, float, float], n_steps: int,
+         seed: int, reference, *, adaptive: bool, payload: bool = False,
+         perturbation: np.ndarray | None = None, record_reference: bool = False) -> dict:
+    """The batched loop.  ``reference(k, x_hat, y_hat) -> R (n, 5)`` gives each
+    candidate's reference at sample k from its estimated position."""
+    n = g.shape[0]
+    dt = config.llc.sample_time
+    hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
+    if getattr(config.llc, "offset_output", "error") != "error":
+        raise SimulationError(f"llc.offset_output = {config.llc.offset_output!r}: the batched "
+                              "simulation mirrors the 'error' form of eq 26 only; use the "
+                              "scalar loop")
+    cam = OverheadCamera(config.camera, Arena(), config.markings, stream(seed, "camera"), dt)
+    enc = WheelEncoders(config.encoder, dt)
+    captures = set(cam.capture_steps(n_steps).tolist())
+    latency = cam.latency_steps
+    window = enc.window
+    tick = BatchTick.get(config, n, window, adaptive, payload)
+    pert = np.zeros(n_steps) if perturbation is None else np.asarray(perturbation, float)
+
+    def measure(xv, yv, thv):
+        """Vectorised OverheadCamera.measure with one shared noise draw."""
+        nz = cam._rng.normal(0.0, cam.noise, 4) if cam.noise > 0.0 else np.zeros(4)
+        gx, gy = xv + cam.offset * np.cos(thv), yv + cam.offset * np.sin(thv)
+        ur = np.floor(xv * cam.sx + nz[0]) + 0.5
+        vr = np.floor((cam.height_m - yv) * cam.sy + nz[1]) + 0.5
+        ug = np.floor(gx * cam.sx + nz[2]) + 0.5
+        vg = np.floor((cam.height_m - gy) * cam.sy + nz[3]) + 0.5
+        return (ur / cam.sx, cam.height_m - vr / cam.sy,
+                np.arctan2(-(vg - vr) / cam.sy, (ug - ur) / cam.sx))
+
+    z = np.zeros((n, tick.nz))
+    z[:, 0:3] = start
+    ones = np.ones(n)
+    z[:, 7], z[:, 8], z[:, 9] = measure(start[0] * ones, start[1] * ones, start[2] * ones)
+    marks: dict[int, np.ndarray] = {}
+    pending: list = []
+    tp = np.zeros(len(_TICK_PARAMS))
+    out = {name: np.empty((n, n_steps)) for name in ("x", "y", "theta")}
+    if record_reference:
+        out.update({name: np.empty((n, n_steps)) for name in ("x_d", "y_d", "theta_d")})
+    r = np.zeros((n, 5))
+    for k in range(n_steps):
+        if k in captures:
+            pending.append((k + latency, k, measure(z[:, 0], z[:, 1], z[:, 2])))
+            marks[k] = z[:, 10:13].copy()
+        while pending and pending[0][0] <= k:
+            _, kc, (mx, my, mth) = pending.pop(0)
+            then = marks.pop(kc)
+            ox, oy, oth = z[:, 10], z[:, 11], z[:, 12]
+            c, s = np.cos(then[:, 2]), np.sin(then[:, 2])             # sensors.between
+            dx, dy = ox - then[:, 0], oy - then[:, 1]
+            bx, by, bth = c * dx + s * dy, -s * dx + c * dy, _wrap_sensor(oth - then[:, 2])
+            c, s = np.cos(mth), np.sin(mth)                           # sensors.compose
+            z[:, 7], z[:, 8] = mx + c * bx - s * by, my + s * bx + c * by
+            z[:, 9] = _wrap_sensor(mth + bth)
+        active = k % hlc_every == 0
+        if active:
+            r = reference(k, z[:, 7], z[:, 8])
+        tp[0] = 1.0 if k == 0 else 0.0                                # PD: first sample
+        tp[1] = 1.0 if active else 0.0
+        tp[2] = min(k + 1, window)
+        tp[3] = pert[k]
+        out["x"][:, k], out["y"][:, k], out["theta"][:, k] = z[:, 0], z[:, 1], z[:, 2]
+        if record_reference:
+            out["x_d"][:, k], out["y_d"][:, k], out["theta_d"][:, k] = r[:, 0], r[:, 1], r[:, 2]
+        z = tick(z, tp, g, r)
+    if not np.all(np.isfinite(z)):
+        raise SimulationError("a candidate's simulated state became NaN or inf")
+    out["theta"] = np.unwrap(out["theta"], axis=1)
+    out["t"] = np.arange(n_steps) * dt
+    return out
+
+
+def _gains(gains: np.ndarray) -> np.ndarray:
+    g = np.atleast_2d(np.asarray(gains, dtype=float))
+    if g.ndim != 2 or g.shape[1] != 6 or np.any(g < 0):
+        raise SimulationError(f"gains: expected an (n, 6) array of gains >= 0, got shape {g.shape}")
+    return g
 
 
 def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None,
@@ -238,71 +328,79 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
     theta : ndarray, shape (n, n_steps)
         True (unwrapped) heading of each candidate, as ``LoopRecord.series["theta"]``.
     """
-    g = np.atleast_2d(np.asarray(gains, dtype=float))
-    if g.ndim != 2 or g.shape[1] != 6 or np.any(g < 0):
-        raise SimulationError(f"gains: expected an (n, 6) array of gains >= 0, got shape {g.shape}")
-    n = g.shape[0]
+    g = _gains(gains)
     seed = config.disturbance.seed if seed is None else int(seed)
     angle = config.sim.step_angle if angle is None else float(angle)
     duration = config.sim.step_duration if duration is None else float(duration)
-    dt = config.llc.sample_time
-    n_steps = int(round(duration / dt)) + 1
-    hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
-    hl, llc = config.hlc, config.llc
-    if getattr(llc, "offset_output", "error") != "error":
-        raise SimulationError(f"llc.offset_output = {llc.offset_output!r}: the batched simulation "
-                              "mirrors the 'error' form of eq 26 only; use the scalar loop")
-    adaptive = hl.adaptive_fusion if adaptive_fusion is None else adaptive_fusion
+    n_steps = int(round(duration / config.llc.sample_time)) + 1
+    adaptive = config.hlc.adaptive_fusion if adaptive_fusion is None else adaptive_fusion
     target = math.remainder(start[2] + angle, _TWO_PI)
+    r = np.tile([start[0], start[1], target, 0.0, 0.0], (g.shape[0], 1))
+    out = _run(config, g, start, n_steps, seed, lambda k, px, py: r, adaptive=adaptive)
+    return out["t"], out["theta"]
 
-    cam = OverheadCamera(config.camera, Arena(), config.markings, stream(seed, "camera"), dt)
-    enc = WheelEncoders(config.encoder, dt)
-    captures = set(cam.capture_steps(n_steps).tolist())
-    latency = cam.latency_steps
-    window = enc.window
-    tick = BatchTick.get(config, n, window, adaptive)
 
-    def measure(xv, yv, thv):
-        """Vectorised OverheadCamera.measure with one shared noise draw."""
-        nz = cam._rng.normal(0.0, cam.noise, 4) if cam.noise > 0.0 else np.zeros(4)
-        gx, gy = xv + cam.offset * np.cos(thv), yv + cam.offset * np.sin(thv)
-        ur = np.floor(xv * cam.sx + nz[0]) + 0.5
-        vr = np.floor((cam.height_m - yv) * cam.sy + nz[1]) + 0.5
-        ug = np.floor(gx * cam.sx + nz[2]) + 0.5
-        vg = np.floor((cam.height_m - gy) * cam.sy + nz[3]) + 0.5
-        return (ur / cam.sx, cam.height_m - vr / cam.sy,
-                np.arctan2(-(vg - vr) / cam.sy, (ug - ur) / cam.sx))
+def path_runs(config: Config, trajectory, gains: np.ndarray, *, case: str = "A",
+              seed: int | None = None, start: tuple[float, float, float] | None = None,
+              duration: float | None = None) -> dict[str, np.ndarray]:
+    """:func:`wmr_design.sim.closed_loop.simulate` for n fixed-gain (PSO-PD) candidates.
 
-    z = np.zeros((n, tick.nz))
-    z[:, 0:3] = start
-    ones = np.ones(n)
-    z[:, 7], z[:, 8], z[:, 9] = measure(start[0] * ones, start[1] * ones, start[2] * ones)
-    marks: dict[int, np.ndarray] = {}
-    pending: list = []
-    tp = np.array([0.0, 0.0, 0.0, start[0], start[1], target, 0.0, 0.0])
-    theta = np.empty((n, n_steps))
-    for k in range(n_steps):
-        if k in captures:
-            pending.append((k + latency, k, measure(z[:, 0], z[:, 1], z[:, 2])))
-            marks[k] = z[:, 10:13].copy()
-        while pending and pending[0][0] <= k:
-            _, kc, (mx, my, mth) = pending.pop(0)
-            then = marks.pop(kc)
-            ox, oy, oth = z[:, 10], z[:, 11], z[:, 12]
-            c, s = np.cos(then[:, 2]), np.sin(then[:, 2])             # sensors.between
-            dx, dy = ox - then[:, 0], oy - then[:, 1]
-            bx, by, bth = c * dx + s * dy, -s * dx + c * dy, _wrap_sensor(oth - then[:, 2])
-            c, s = np.cos(mth), np.sin(mth)                           # sensors.compose
-            z[:, 7], z[:, 8] = mx + c * bx - s * by, my + s * bx + c * by
-            z[:, 9] = _wrap_sensor(mth + bth)
-        tp[0] = 1.0 if k == 0 else 0.0                                # PD: first sample
-        tp[1] = 1.0 if k % hlc_every == 0 else 0.0
-        tp[2] = min(k + 1, window)
-        theta[:, k] = z[:, 2]
-        z = tick(z, tp, g)
-    if not np.all(np.isfinite(z)):
-        raise SimulationError("a candidate's simulated state became NaN or inf")
-    return np.arange(n_steps) * dt, np.unwrap(theta, axis=1)
+    The reference follows ``config.hlc.reference_mode``: "timed" is the same for
+    every candidate; "nearest" is ``ReferenceSelector.select`` vectorised (the
+    nearest of the ``reference_window`` way-points at and ahead of each
+    candidate's last one, first on ties, v_D raised to ``reference_min_speed``
+    before the last way-point).
+
+    Returns
+    -------
+    dict
+        ``t`` (n_steps,) and ``x, y, theta, x_d, y_d, theta_d`` (n, n_steps).
+    """
+    from ..runtime.reference import ReferenceSelector
+    from .disturbances import angular_perturbation, check_case
+
+    g = _gains(gains)
+    n = g.shape[0]
+    case = check_case(case)
+    seed = config.disturbance.seed if seed is None else int(seed)
+    dt = config.llc.sample_time
+    if start is None:
+        start = (float(trajectory.x[0]), float(trajectory.y[0]), float(trajectory.theta[0]))
+    if duration is None:
+        duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
+    n_steps = int(round(duration / dt)) + 1
+    hl = config.hlc
+    perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
+                    if case == "C" else None)
+    if hl.reference_mode == "timed":
+        sel = ReferenceSelector(trajectory, "timed")
+        r = np.empty((n, 5))
+
+        def reference(k, px, py):
+            r[:] = sel.select(None, k * dt)
+            return r
+    else:
+        xa, ya = np.asarray(trajectory.x, float), np.asarray(trajectory.y, float)
+        th_a, v_a = np.asarray(trajectory.theta, float), np.asarray(trajectory.v, float)
+        w_a = np.asarray(trajectory.omega, float)
+        n_wp = xa.size
+        offsets = np.arange(hl.reference_window)
+        index = np.zeros(n, dtype=np.intp)
+        rows = np.arange(n)
+
+        def reference(k, px, py):
+            idx = index[:, None] + offsets
+            valid = idx < n_wp
+            idx = np.minimum(idx, n_wp - 1)
+            dx, dy = xa[idx] - px[:, None], ya[idx] - py[:, None]
+            d2 = np.where(valid, dx * dx + dy * dy, np.inf)
+            index[:] = idx[rows, np.argmin(d2, axis=1)]
+            v = v_a[index]
+            v = np.where((index != n_wp - 1) & (v < hl.reference_min_speed),
+                         hl.reference_min_speed, v)
+            return np.stack([xa[index], ya[index], th_a[index], v, w_a[index]], axis=1)
+    return _run(config, g, start, n_steps, seed, reference, adaptive=hl.adaptive_fusion,
+                payload=case == "B", perturbation=perturbation, record_reference=True)
 
 
 def _wrap_sensor(a: np.ndarray) -> np.ndarray:
