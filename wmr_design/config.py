@@ -809,6 +809,12 @@ class SimulationSettings(_Checked):
     steady_state_window : float
         Table 7: the steady-state error band is max |e| over the last this many
         seconds (DESIGN.md: the last second).
+    pso_path_duration : float
+        PSO of PD_x and PD_y: each particle tracks the default path from the Fig 16
+        displaced start for this long [s] (the recovery the two loops govern; kept
+        short so the report stays within its time budget).
+    pso_path_iterations : int
+        PSO of PD_x and PD_y: iterations d_max (the swarm size is ``pso.n_particles``).
     """
 
     settle_time: float = _num(3.0, "[s]", ge=0)
@@ -819,6 +825,8 @@ class SimulationSettings(_Checked):
     step_angle: float = _num(1.0, "Table 7 [rad], paper section 4")
     step_duration: float = _num(4.0, "[s]", gt=0)
     steady_state_window: float = _num(1.0, "[s], DESIGN.md", gt=0)
+    pso_path_duration: float = _num(3.0, "[s]", gt=0)
+    pso_path_iterations: int = _int(20, "d_max of the PD_x, PD_y swarm", ge=1)
 
 
 @dataclass(frozen=True)
