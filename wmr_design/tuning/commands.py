@@ -19,19 +19,54 @@ def register(subparsers: Any) -> None:
     p.add_argument("--method", choices=("ultimate", "reaction"), default="ultimate")
     p.add_argument("--wheel-speed", type=float, default=1.8, metavar="RAD_S",
                    help="operating point of the linearisation (default 1.8 rad/s, Table 6)")
+    p.add_argument("--measurement", choices=("window", "exact"), default="window",
+                   help="speed the loop closes on: the MCU's moving-window encoder estimate "
+                        "(default, as the real PI sees it) or the exact sampled wheel speed")
+    p.add_argument("--delay", type=int, default=0, metavar="N",
+                   help="extra pure delay in the loop, in samples (default 0)")
     p.add_argument("--config", metavar="FILE", help="configuration TOML (default: built-in)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_zn_command)
 
 
-def zn_result(config: Any, motor: str, method: str, wheel_speed: float = 1.8) -> dict[str, Any]:
-    """The ``zn`` command's result as a dict (also used by the report)."""
+def loop_description(config: Any, measurement: str = "window", delay: int = 0) -> dict[str, Any]:
+    """Which loop :func:`.ziegler_nichols.motor_loop` builds, as a dict (also used by the report).
+
+    Keys: ``measurement``, ``window_samples`` (W of the encoder estimate, None for
+    the exact measurement), ``speed_window`` [s] (None likewise),
+    ``delay_samples`` and a one-line ``description``.
+    """
+    from ..sim.sensors import WheelEncoders
+
+    ts = config.llc.sample_time
+    if measurement == "window":
+        w = WheelEncoders(config.encoder, ts).window
+        what = (f"PWM -> MCU encoder speed estimate (moving window of {w} samples = "
+                f"{w * ts * 1e3:g} ms)")
+        window: dict[str, Any] = {"window_samples": w, "speed_window": config.encoder.speed_window}
+    else:
+        what = "PWM -> wheel speed sampled exactly (no encoder window)"
+        window = {"window_samples": None, "speed_window": None}
+    what += f", extra delay {delay} samples" if delay else ", no extra delay"
+    return {"measurement": measurement, **window, "delay_samples": delay, "description": what}
+
+
+def zn_result(config: Any, motor: str, method: str, wheel_speed: float = 1.8,
+              measurement: str = "window", delay: int = 0) -> dict[str, Any]:
+    """The ``zn`` command's result as a dict (also used by the report).
+
+    ``measurement`` and ``delay`` choose the loop as in
+    :func:`.ziegler_nichols.motor_loop`; the key ``loop`` says which it was
+    (:func:`loop_description`).
+    """
     from .ziegler_nichols import motor_loop, reaction_curve, ultimate_gain
 
-    plant = motor_loop(config, motor, wheel_speed=wheel_speed)
+    plant = motor_loop(config, motor, wheel_speed=wheel_speed, measurement=measurement,
+                       delay=delay)
     result = ultimate_gain(plant) if method == "ultimate" else reaction_curve(plant)
     paper = config.llc.pi_left if motor == "left" else config.llc.pi_right
     out = {"motor": motor, "wheel_speed": wheel_speed, "sample_time": config.llc.sample_time,
+           "loop": loop_description(config, measurement, delay),
            **result.to_dict(),
            "pi": result.gains["PI"].to_dict(),
            "paper_table5": {"kp": paper.kp, "ki": paper.ki}}
@@ -43,7 +78,7 @@ def _zn_command(args: argparse.Namespace) -> int:
     from ..config import Config, load_config
 
     cfg = load_config(args.config) if args.config else Config()
-    res = zn_result(cfg, args.motor, args.method, args.wheel_speed)
+    res = zn_result(cfg, args.motor, args.method, args.wheel_speed, args.measurement, args.delay)
     if args.json:
         json.dump(res, sys.stdout, indent=2)
         sys.stdout.write("\n")
@@ -51,6 +86,7 @@ def _zn_command(args: argparse.Namespace) -> int:
     print(f"Ziegler-Nichols, {args.method} method, {args.motor} motor "
           f"(PWM counts -> wheel speed rad/s, linearised at {args.wheel_speed} rad/s, "
           f"T_s = {cfg.llc.sample_time * 1e3:g} ms)")
+    print(f"  loop: {res['loop']['description']}")
     if args.method == "ultimate":
         print(f"  K_u = {res['ku']:.6g} counts/(rad/s)   T_u = {res['tu'] * 1e3:.6g} ms   "
               f"(simulated at K_u: period {res['check']['period'] * 1e3:.6g} ms, "

@@ -21,6 +21,16 @@ the tangent at the point of steepest slope s meets the initial value at t = L
 (apparent dead time) and the final value at t = L + T; K is the static gain.
 A sampled response uses forward differences at the interval midpoints.
 
+The measured loop (:func:`motor_loop`).  The MCU's wheel PI does not see the wheel
+speed itself but the encoder estimate N_l, N_r (paper 3.1): counts over a moving
+window of W = round(speed_window / T_s) samples divided by the window length
+(:class:`wmr_design.sim.sensors.WheelEncoders`).  Its linear part is the FIR
+:func:`speed_estimate_filter`, which sits in the loop and adds about
+(W / 2) T_s of lag; so the ultimate-gain loop includes it by default
+(``measurement="window"``).  Without it (``measurement="exact"``) the discrete
+loop's phase reaches -180 deg only at the Nyquist frequency (T_u = 2 T_s).  The
+counts' quantisation is a nonlinearity and stays out of the linear loop.
+
 Rules (Ziegler and Nichols 1942), parallel form ``u = k_p e + k_i int(e) + k_d de/dt``
 as in eq 24 (k_i = k_p / T_i, k_d = k_p T_d):
 
@@ -68,6 +78,7 @@ __all__ = [
     "reaction_curve_from_response",
     "ultimate_rules",
     "reaction_rules",
+    "speed_estimate_filter",
     "motor_loop",
 ]
 
@@ -431,17 +442,113 @@ def reaction_curve(sys: control.LTI, t_final: float | None = None) -> ReactionCu
 
 # --------------------------------------------------------------------------- the robot's motors
 
+def speed_estimate_filter(window: int, sample_time: float) -> control.TransferFunction:
+    """The linear part of the MCU's moving-window encoder speed estimate (paper 3.1, N_l, N_r).
+
+    Sampled wheel speed omega[n] [rad/s] -> estimate N[n] [rad/s], as
+    :class:`wmr_design.sim.sensors.WheelEncoders` computes it with the count
+    quantisation left out: the wheel angle advances by the trapezoid
+    ``T_s (omega[n] + omega[n-1]) / 2`` each sample and
+    ``N[n] = (angle[n] - angle[n-W]) / (W T_s)``, so
+
+    ``F(z) = (1 + z^-1) / 2 * (1 + z^-1 + ... + z^-(W-1)) / W``,
+
+    a W-sample moving average of the half-sample averages, unit DC gain and
+    ``F(e^(j w T_s)) = e^(-j w T_s W / 2) cos(w T_s / 2) sin(W w T_s / 2) / (W sin(w T_s / 2))``:
+    a pure lag of W / 2 samples times a real, mostly positive amplitude.  (The
+    encoder's start-up, while the window fills, is not part of it.)
+
+    Parameters
+    ----------
+    window : int
+        W, the window length in samples (>= 1).
+    sample_time : float
+        T_s [s].
+
+    Raises
+    ------
+    ZieglerNicholsError
+        If ``window`` is not an integer >= 1 or ``sample_time`` not > 0.
+
+    Examples
+    --------
+    >>> f = speed_estimate_filter(2, 1e-3)
+    >>> [float(c) for c in f.num[0][0]], [float(c) for c in f.den[0][0]]
+    ([0.25, 0.5, 0.25], [1.0, 0.0, 0.0])
+    """
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
+        raise ZieglerNicholsError(f"window: expected an integer number of samples >= 1, "
+                                  f"got {window!r}")
+    ts = float(sample_time)
+    if not ts > 0.0:
+        raise ZieglerNicholsError(f"sample_time: expected a number > 0 s, got {sample_time!r}")
+    w = int(window)
+    num = np.convolve([0.5, 0.5], np.full(w, 1.0 / w))
+    return control.tf(num, np.r_[1.0, np.zeros(w)], ts)
+
+
 def motor_loop(config: Config, side: Literal["left", "right"] = "left", wheel_speed: float = 1.8,
-               discrete: bool = True) -> control.TransferFunction:
-    """The plant of one wheel's speed loop: PWM counts -> wheel speed [rad/s].
+               discrete: bool = True, *, measurement: Literal["window", "exact"] | None = None,
+               delay: int = 0) -> control.TransferFunction:
+    """The loop the wheel PI closes: PWM counts -> measured wheel speed [rad/s].
 
     The robot's linearised motor transfer function at a straight run at
     ``wheel_speed`` (:func:`wmr_design.models.linearize.motor_transfer_function`),
-    ZOH-discretised at the LLC's ``llc.sample_time`` when ``discrete``.  The
-    speed is taken as measured exactly at each sample (no encoder window or
-    computation delay).
+    ZOH-discretised at the LLC's ``llc.sample_time`` T_s when ``discrete``, and
+    followed by the speed measurement the controller sees.
+
+    Parameters
+    ----------
+    config : Config
+    side : {"left", "right"}
+    wheel_speed : float
+        Operating point [rad/s] (default 1.8, the Table 6 run).
+    discrete : bool
+        Sample at T_s (the continuous plant has only the exact measurement).
+    measurement : {"window", "exact"}, optional
+        ``"window"`` (the default of the discrete loop): the output is the MCU's
+        encoder estimate N_l or N_r, the plant followed by
+        :func:`speed_estimate_filter` with W = round(encoder.speed_window / T_s)
+        samples, as :class:`wmr_design.sim.sensors.WheelEncoders` uses: this
+        filter is what the real PI closes its loop on, and its lag (about W / 2
+        samples) sets the phase crossover.  ``"exact"``: the wheel speed sampled
+        without error (the default of the continuous plant); the discrete loop
+        then reaches -180 deg only at the Nyquist frequency.
+    delay : int
+        Extra pure delay z^-delay in samples (default 0), e.g. for a firmware
+        that writes the PWM one sample after it reads the counts.  The
+        simulator (``wmr_design.sim.closed_loop``) has none: the PWM of sample n
+        is computed from the estimate at the instant of omega[n] and held over
+        the sample, which the ZOH plant already models.
+
+    Raises
+    ------
+    ZieglerNicholsError
+        If ``measurement`` is not "window" or "exact", ``delay`` is not an
+        integer >= 0, or a window or delay is asked of the continuous plant.
     """
     from ..models.linearize import discretize, motor_transfer_function
+    from ..sim.sensors import WheelEncoders
 
+    if measurement is None:
+        measurement = "window" if discrete else "exact"
+    if measurement not in ("window", "exact"):
+        raise ZieglerNicholsError(f"measurement: expected 'window' or 'exact', got {measurement!r}")
+    if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
+        raise ZieglerNicholsError(f"delay: expected an integer number of samples >= 0, got {delay!r}")
+    if not discrete and (measurement == "window" or delay):
+        raise ZieglerNicholsError("motor_loop: the encoder window and the delay are discrete-time; "
+                                  "pass discrete=True, or measurement='exact' and delay=0")
     g = motor_transfer_function(config, side, wheel_speed=wheel_speed)
-    return discretize(g, config.llc.sample_time) if discrete else g
+    if not discrete:
+        return g
+    ts = config.llc.sample_time
+    loop = discretize(g, ts)
+    labels = loop.input_labels, loop.output_labels
+    if measurement == "window":
+        loop = loop * speed_estimate_filter(WheelEncoders(config.encoder, ts).window, ts)
+        labels = labels[0], [f"N_{side[0]}"]
+    if delay:
+        loop = loop * control.tf([1.0], np.r_[1.0, np.zeros(int(delay))], ts)
+    loop.input_labels, loop.output_labels = labels
+    return loop
