@@ -526,6 +526,16 @@ def motor_loop(config: Config, side: Literal["left", "right"] = "left", wheel_sp
     ZieglerNicholsError
         If ``measurement`` is not "window" or "exact", ``delay`` is not an
         integer >= 0, or a window or delay is asked of the continuous plant.
+
+    Notes
+    -----
+    The loop is one transfer function of order 4 + W + 1 + ``delay``.  For
+    windows of more than about 30 samples its closed-loop poles, the roots of
+    a polynomial with a large cluster of roots near z = 0, lose accuracy
+    (1e-8 in radius at W = 35) and :func:`ultimate_gain`'s pole confirmation
+    refuses the result; a state-space product of the factors,
+    ``control.ss(motor_loop(config, side, measurement="exact")) *
+    control.ss(speed_estimate_filter(W, T_s))``, keeps the poles accurate.
     """
     from ..models.linearize import discretize, motor_transfer_function
     from ..sim.sensors import WheelEncoders
@@ -535,7 +545,8 @@ def motor_loop(config: Config, side: Literal["left", "right"] = "left", wheel_sp
     if measurement not in ("window", "exact"):
         raise ZieglerNicholsError(f"measurement: expected 'window' or 'exact', got {measurement!r}")
     if isinstance(delay, bool) or not isinstance(delay, (int, np.integer)) or delay < 0:
-        raise ZieglerNicholsError(f"delay: expected an integer number of samples >= 0, got {delay!r}")
+        raise ZieglerNicholsError(f"delay: expected an integer number of samples >= 0, "
+                                  f"got {delay!r}")
     if not discrete and (measurement == "window" or delay):
         raise ZieglerNicholsError("motor_loop: the encoder window and the delay are discrete-time; "
                                   "pass discrete=True, or measurement='exact' and delay=0")
