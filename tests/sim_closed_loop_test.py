@@ -145,3 +145,31 @@ def test_cli_step_json_keys():
     d = json.loads(out)
     assert {"overshoot", "rise_time", "steady_state_error"} <= set(d)
     assert 0 < d["rise_time"] < CFG.sim.step_duration
+
+
+@pytest.mark.parametrize("mode,case", [("nearest", "B"), ("timed", "C")])
+def test_batched_path_runs_equal_scalar_runs(l_traj, mode, case):
+    from wmr_design.sim.batch import path_runs
+
+    cfg = dataclasses.replace(CFG, hlc=dataclasses.replace(CFG.hlc, reference_mode=mode))
+    gains = np.array([[1.3, 0.01, 1.2, 0.02, 1.7, 0.01], [0.4, 0.0, 2.0, 0.1, 1.0, 0.05]])
+    out = path_runs(cfg, l_traj, gains, case=case, start=(0.5, 0.56, 0.1), duration=1.5)
+    for g, k in zip(gains, range(2)):
+        r = simulate(cfg, l_traj, PSOPD.from_config(cfg, gains=g), case=case,
+                     start=(0.5, 0.56, 0.1), duration=1.5)
+        for name in ("x", "y", "theta", "x_d", "theta_d"):
+            np.testing.assert_allclose(getattr(r, name), out[name][k], rtol=0, atol=1e-12)
+
+
+def test_pso_tuning_small_swarm(l_traj):
+    from wmr_design.config import PSOSettings
+    from wmr_design.experiments.pso_tuning import pso_tuning, step_cost
+
+    res = pso_tuning(WORKING, settings=PSOSettings(n_particles=4, n_iterations=3),
+                     trajectory=l_traj, path_iterations=2)
+    assert all(0.0 <= v <= 2.0 for pair in res.gains for v in pair)
+    for st in (res.theta_stage, res.xy_stage):
+        assert np.all(np.diff(st.history) <= 0.0)          # the global best never worsens
+    # the reported best cost is the cost of the reported gains
+    again = step_cost(WORKING, [res.gains[2]])[0]
+    assert again == pytest.approx(res.theta_stage.best_cost, rel=1e-12)

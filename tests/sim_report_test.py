@@ -21,7 +21,7 @@ def _check(out, quick):
     files = {p.name for p in out.iterdir()}
     assert set(EXPECTED) <= files
     text = (out / "README.md").read_text()
-    for title in ("Table 6", "Fig 16", "PSO", "Table 7", "Table 8"):
+    for title in ("Table 6", "Fig 16", "PSO tuning", "Table 7", "Table 8", "Diagnostic variant"):
         assert title in text
     rows = (out / "tracking_table8_table8.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + 9                           # 3 controllers x 3 cases

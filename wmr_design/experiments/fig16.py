@@ -18,9 +18,8 @@ import numpy as np
 
 from ..config import Config
 from ..sim.closed_loop import simulate
-from ..sim.disturbances import displaced_start
 from ..sim.result import SimulationResult
-from .scenario import default_trajectory, make_controller
+from .scenario import default_trajectory, displaced_path_start, make_controller
 
 __all__ = ["Fig16Result", "fig16"]
 
@@ -74,11 +73,7 @@ def fig16(config: Config | None = None, *, seed: int | None = None, trajectory: 
     """Run Fig 16's two trials (AFT-PD, fixed k then adaptive k)."""
     config = Config() if config is None else config
     trajectory = default_trajectory(config) if trajectory is None else trajectory
-    # displaced sideways from the first way-point, across the first segment's direction
-    p = np.asarray(trajectory.path, float)
-    heading = math.atan2(p[1, 1] - p[0, 1], p[1, 0] - p[0, 0]) if len(p) > 1 else 0.0
-    x, y, _ = displaced_start(p[0, 0], p[0, 1], heading, config.disturbance.initial_offset)
-    start = (x, y, float(trajectory.theta[0]))
+    start = displaced_path_start(config, trajectory)
     runs = [simulate(config, trajectory, make_controller("aft-pd", config, adaptive_fusion=adaptive),
                      seed=seed, start=start, duration=duration,
                      name="AFT-PD, " + ("adaptive k" if adaptive else "fixed k"))

@@ -1,55 +1,86 @@
-"""PSO tuning of the PD loops on the simulator: the PSO-PD gains (paper 3.A, eq 7-10).
+"""PSO tuning of the three PD loops on the simulator: the PSO-PD gains (paper 3.A, eq 7-10).
 
-Each particle is a candidate (k_p, k_D) of PD_theta in [lower, upper]^2 (the
-paper's [0, 2]); the whole swarm is simulated together on the Table 7 step test
-(:func:`wmr_design.sim.batch.step_responses`: camera, odometry, LLC, dynamics,
-the same seed for every particle) and scored by eq 9 accumulated over the run,
-fitness = 1 / (1 + mean_n e_theta(n)^2); the PSO minimises the equivalent cost
-J = mean_n e_theta(n)^2 (DESIGN.md).  Table 7 then judges the winner on the same
-step test.  ``n_iterations`` of ``config.pso`` (50) is the budget; the result
-records whether the global best stopped improving (``converged``: it improved by
-less than 0.1 % over the last 10 iterations).
+Two stages, each a swarm over [lower, upper]^2 per loop (the paper's [0, 2]) whose
+particles are simulated together (:mod:`wmr_design.sim.batch`: camera, odometry,
+HLC, LLC, dynamics, one seed for every particle) and scored by eq 9 accumulated
+over the run, fitness = 1 / (1 + mean e^2); the PSO minimises the equivalent cost
+J = mean e^2 (DESIGN.md):
 
-PD_x and PD_y are *not* tuned here: the step test does not excite them (the
-robot turns in place), and a batched path-tracking cost for them is not built
-yet, so PSO-PD keeps their Table 1 gains.  The report says so.
+1. PD_theta (k_p, k_D) on the Table 7 step test, J = mean e_theta^2, with
+   ``config.pso`` (30 particles x 50 iterations) -- the criterion Table 7 judges;
+2. PD_x and PD_y (4 coefficients) with the PD_theta of stage 1, on the default path
+   from the Fig 16 displaced start for ``sim.pso_path_duration`` s,
+   J = mean (e_x^2 + e_y^2) of eq 5, ``pso.n_particles`` particles x
+   ``sim.pso_path_iterations`` iterations (shorter than stage 1 to keep the report
+   within its time budget).
+
+``converged`` records, per stage, whether the global best improved by less than
+0.1 % over the last 10 iterations.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..config import Config
-from ..sim.batch import step_responses
+from ..sim.batch import path_runs, step_responses
+from ..sim.result import pose_errors
 
-__all__ = ["PSOTuningResult", "pso_tuning", "step_cost", "tuned_gains"]
+__all__ = ["PSOStage", "PSOTuningResult", "pso_tuning", "step_cost", "path_cost", "tuned_gains"]
 
 
 def step_cost(config: Config, theta_gains: np.ndarray, *, seed: int | None = None) -> np.ndarray:
-    """J = mean e_theta^2 of the step test for each row (kp_theta, kd_theta)."""
+    """J = mean e_theta^2 of the step test for each row (kp_theta, kd_theta); PD_x and
+    PD_y at their Table 1 gains (the turn in place does not excite them)."""
     tg = np.atleast_2d(np.asarray(theta_gains, dtype=float))
     h = config.hlc
-    full = np.column_stack([np.full(len(tg), h.pd_x.kp), np.full(len(tg), h.pd_x.kd),
-                            np.full(len(tg), h.pd_y.kp), np.full(len(tg), h.pd_y.kd), tg])
-    _, theta = step_responses(config, full, seed=seed)
+    xy = np.tile([h.pd_x.kp, h.pd_x.kd, h.pd_y.kp, h.pd_y.kd], (len(tg), 1))
+    _, theta = step_responses(config, np.column_stack([xy, tg]), seed=seed)
     target = theta[:, :1] + config.sim.step_angle
     return np.mean((theta - target) ** 2, axis=1)
 
 
-@dataclass(frozen=True)
-class PSOTuningResult:
-    """The PSO-PD gains and the convergence history."""
+def path_cost(config: Config, trajectory: Any, xy_gains: np.ndarray, theta_gains: Any, *,
+              seed: int | None = None) -> np.ndarray:
+    """J = mean (e_x^2 + e_y^2) of the displaced-start path run for each row
+    (kp_x, kd_x, kp_y, kd_y), PD_theta at ``theta_gains``."""
+    from .scenario import displaced_path_start
 
-    gains: tuple[tuple[float, float], ...]
+    xy = np.atleast_2d(np.asarray(xy_gains, dtype=float))
+    g = np.column_stack([xy, np.tile(np.asarray(theta_gains, float), (len(xy), 1))])
+    out = path_runs(config, trajectory, g, seed=seed, start=displaced_path_start(config, trajectory),
+                    duration=config.sim.pso_path_duration)
+    e_x, e_y, _ = pose_errors(out["x"], out["y"], out["theta"], out["x_d"], out["y_d"],
+                              out["theta_d"])
+    return np.mean(e_x ** 2 + e_y ** 2, axis=1)
+
+
+@dataclass(frozen=True)
+class PSOStage:
+    """One swarm: what it tuned, its best cost and its convergence history."""
+
+    loops: tuple[str, ...]
+    best_position: np.ndarray
     best_cost: float
     history: np.ndarray
     mean_history: np.ndarray
+    n_particles: int
     n_evaluations: int
-    converged: bool
-    seed: int
+
+    @property
+    def iterations(self) -> int:
+        """d_max."""
+        return len(self.history) - 1
+
+    @property
+    def converged(self) -> bool:
+        """The global best improved by less than 0.1 % over the last 10 iterations."""
+        tail = self.history[-11:]
+        return bool(tail[0] - tail[-1] <= 1e-3 * abs(tail[0]))
 
     @property
     def fitness(self) -> float:
@@ -57,58 +88,94 @@ class PSOTuningResult:
         return 1.0 / (1.0 + self.best_cost)
 
     def to_dict(self) -> dict[str, Any]:
-        """Gains per loop, cost, fitness, convergence."""
-        names = ("x", "y", "theta")
-        return {"gains": {n: {"kp": kp, "kd": kd} for n, (kp, kd) in zip(names, self.gains)},
-                "tuned_loops": ["theta"], "best_cost": self.best_cost, "fitness": self.fitness,
-                "n_evaluations": self.n_evaluations, "iterations": len(self.history) - 1,
-                "converged": self.converged, "seed": self.seed,
+        """Loops, best position and cost, fitness, convergence, history."""
+        return {"loops": list(self.loops), "best_position": self.best_position.tolist(),
+                "best_cost": self.best_cost, "fitness": self.fitness,
+                "n_particles": self.n_particles, "iterations": self.iterations,
+                "n_evaluations": self.n_evaluations, "converged": self.converged,
                 "history": self.history.tolist()}
 
+
+@dataclass(frozen=True)
+class PSOTuningResult:
+    """The PSO-PD gains and both stages."""
+
+    gains: tuple[tuple[float, float], ...]
+    theta_stage: PSOStage
+    xy_stage: PSOStage
+    seed: int
+
+    @property
+    def converged(self) -> bool:
+        """Both stages converged."""
+        return self.theta_stage.converged and self.xy_stage.converged
+
+    def to_dict(self) -> dict[str, Any]:
+        """Gains per loop and both stages."""
+        names = ("x", "y", "theta")
+        return {"gains": {n: {"kp": kp, "kd": kd} for n, (kp, kd) in zip(names, self.gains)},
+                "stages": [self.theta_stage.to_dict(), self.xy_stage.to_dict()],
+                "converged": self.converged, "seed": self.seed}
+
     def plot(self) -> Any:
-        """The PSO convergence: global-best and swarm-mean cost per iteration."""
+        """The PSO convergence of both stages: global-best and swarm-mean cost."""
         import matplotlib.pyplot as plt
 
-        fig, ax = plt.subplots(figsize=(7, 3.6))
-        it = np.arange(len(self.history))
-        ax.semilogy(it, self.history, lw=1.4, label="global best J")
-        ax.semilogy(it, self.mean_history, lw=0.9, ls="--", label="swarm mean J")
-        ax.set(xlabel="iteration d", ylabel="J = mean e_theta^2 [rad^2]",
-               title=f"PSO of PD_theta on the step test: kp = {self.gains[2][0]:.3f}, "
-                     f"kD = {self.gains[2][1]:.4f}")
-        ax.legend(fontsize=8)
+        fig, axes = plt.subplots(1, 2, figsize=(12, 3.8))
+        for ax, st, unit in zip(axes, (self.theta_stage, self.xy_stage), ("rad^2", "m^2")):
+            it = np.arange(len(st.history))
+            ax.semilogy(it, st.history, lw=1.4, label="global best J")
+            ax.semilogy(it, st.mean_history, lw=0.9, ls="--", label="swarm mean J")
+            ax.set(xlabel="iteration d", ylabel=f"J [{unit}]",
+                   title=f"PSO of {', '.join(st.loops)}: "
+                         + ", ".join(f"{v:.3g}" for v in st.best_position))
+            ax.legend(fontsize=8)
         fig.tight_layout()
         return fig
 
 
+def _stage(res: Any, loops: tuple[str, ...], n_particles: int) -> PSOStage:
+    return PSOStage(loops=loops, best_position=np.asarray(res.best_position, float),
+                    best_cost=float(res.best_cost), history=np.asarray(res.history, float),
+                    mean_history=np.asarray(res.mean_history, float), n_particles=n_particles,
+                    n_evaluations=int(res.n_evaluations))
+
+
 def pso_tuning(config: Config | None = None, *, seed: int | None = None,
-               settings: Any = None) -> PSOTuningResult:
-    """Tune PD_theta by PSO on the batched step test; PD_x, PD_y keep Table 1.
+               settings: Any = None, trajectory: Any = None,
+               path_iterations: int | None = None) -> PSOTuningResult:
+    """Tune PD_theta on the step test, then PD_x and PD_y on the path (see the module).
 
     Parameters
     ----------
     config : Config, optional
     seed : int, optional
         Seed of the simulated sensor noise (default ``config.disturbance.seed``); the
-        swarm's own seed is ``config.pso.seed``.
+        swarms' own seed is ``settings.seed``.
     settings : PSOSettings, optional
         Override ``config.pso`` (e.g. a smaller swarm in tests).
+    trajectory : optional
+        The path of stage 2 (default: the planned default trajectory).
+    path_iterations : int, optional
+        Override ``config.sim.pso_path_iterations``.
     """
     from ..tuning.pso import pso_minimize
+    from .scenario import default_trajectory
 
     config = Config() if config is None else config
     seed = config.disturbance.seed if seed is None else int(seed)
     settings = config.pso if settings is None else settings
-    res = pso_minimize(lambda X: step_cost(config, X, seed=seed), 2, settings, vectorized=True)
-    h = np.asarray(res.history, dtype=float)
-    tail = h[-11:] if h.size > 10 else h
-    converged = bool(tail[0] - tail[-1] <= 1e-3 * abs(tail[0]))
-    kp, kd = (float(v) for v in res.best_position)
-    c = config.hlc
-    gains = ((c.pd_x.kp, c.pd_x.kd), (c.pd_y.kp, c.pd_y.kd), (kp, kd))
-    return PSOTuningResult(gains=gains, best_cost=float(res.best_cost), history=h,
-                           mean_history=np.asarray(res.mean_history, dtype=float),
-                           n_evaluations=int(res.n_evaluations), converged=converged, seed=seed)
+    trajectory = default_trajectory(config) if trajectory is None else trajectory
+    r1 = pso_minimize(lambda X: step_cost(config, X, seed=seed), 2, settings, vectorized=True)
+    theta = (float(r1.best_position[0]), float(r1.best_position[1]))
+    iters = config.sim.pso_path_iterations if path_iterations is None else int(path_iterations)
+    s2 = dataclasses.replace(settings, n_iterations=iters)
+    r2 = pso_minimize(lambda X: path_cost(config, trajectory, X, theta, seed=seed), 4, s2,
+                      vectorized=True)
+    kx, dx, ky, dy = (float(v) for v in r2.best_position)
+    return PSOTuningResult(gains=((kx, dx), (ky, dy), theta),
+                           theta_stage=_stage(r1, ("PD_theta",), settings.n_particles),
+                           xy_stage=_stage(r2, ("PD_x", "PD_y"), settings.n_particles), seed=seed)
 
 
 def tuned_gains(config: Config, seed: int | None = None) -> tuple[tuple[float, float], ...]:

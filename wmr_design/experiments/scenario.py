@@ -16,7 +16,7 @@ from typing import Any
 from ..config import Config, Scenario, default_scenario
 
 __all__ = ["CONTROLLERS", "ExperimentError", "default_trajectory", "make_controller",
-           "diagnostic_config"]
+           "diagnostic_config", "displaced_path_start"]
 
 #: Controller names of the CLI and the tables.
 CONTROLLERS = ("pd", "pso-pd", "aft-pd")
@@ -84,3 +84,18 @@ def diagnostic_config(config: Config) -> Config:
     return dataclasses.replace(config,
                                llc=dataclasses.replace(config.llc, use_offset=False),
                                hlc=dataclasses.replace(config.hlc, reference_mode="timed"))
+
+
+def displaced_path_start(config: Config, trajectory: Any) -> tuple[float, float, float]:
+    """Fig 16's start: the first way-point moved ``disturbance.initial_offset`` to the
+    left of the first segment's direction, with the trajectory's initial heading."""
+    import math
+
+    import numpy as np
+
+    from ..sim.disturbances import displaced_start
+
+    p = np.asarray(trajectory.path, float)
+    heading = math.atan2(p[1, 1] - p[0, 1], p[1, 0] - p[0, 0]) if len(p) > 1 else 0.0
+    x, y, _ = displaced_start(p[0, 0], p[0, 1], heading, config.disturbance.initial_offset)
+    return x, y, float(trajectory.theta[0])

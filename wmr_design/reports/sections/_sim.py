@@ -33,7 +33,9 @@ def pso(config: Config, seed: int, quick: bool) -> Any:
     """The PSO tuning result (cached: Tables 7 and 8 use its gains)."""
     from ...experiments.pso_tuning import pso_tuning
 
-    return pso_tuning(config, seed=seed, settings=quick_pso(config.pso) if quick else None)
+    if quick:
+        return pso_tuning(config, seed=seed, settings=quick_pso(config.pso), path_iterations=4)
+    return pso_tuning(config, seed=seed)
 
 
 @lru_cache(maxsize=4)

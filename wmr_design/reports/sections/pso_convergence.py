@@ -1,11 +1,11 @@
-"""Report section: PSO tuning of the PD gains on the simulator (convergence history)."""
+"""Report section: PSO tuning of the three PD loops on the simulator (convergence history)."""
 
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
 from ._sim import how, pso, variants
 
-TITLE = "PSO tuning of PD_theta on the simulated step test (the PSO-PD gains)"
+TITLE = "PSO tuning of the PD loops on the simulator (the PSO-PD gains)"
 
 
 def build(ctx: ReportContext) -> Section:
@@ -14,23 +14,25 @@ def build(ctx: ReportContext) -> Section:
     s = cfg.pso
     for suffix, label, vcfg in variants(cfg):
         res = pso(vcfg, ctx.seed, ctx.quick)
-        rows = [[n, kp, kd, "PSO" if n == "PD_theta" else "Table 1 (not tuned)"]
+        rows = [[n, kp, kd, "PSO, step test" if n == "PD_theta" else "PSO, displaced-start path"]
                 for n, (kp, kd) in zip(("PD_x", "PD_y", "PD_theta"), res.gains)]
-        tables["gains" + suffix] = Table(["loop", "k_p", "k_D", "source"], rows)
+        tables["gains" + suffix] = Table(["loop", "k_p", "k_D", "tuned on"], rows)
         figures["convergence" + suffix] = res.plot()
-        n_part = res.n_evaluations // len(res.history)
-        which = "first table" if not suffix else "second table, `convergence_diagnostic`"
-        parts.append(f"**{label}** ({which}): {n_part} particles x {len(res.history) - 1} iterations, "
-                     f"best J = {res.best_cost:.5g} rad^2 (fitness {res.fitness:.5f}); converged "
-                     f"(global best improved by less than 0.1 % over the last 10 iterations): "
-                     f"{res.converged}.")
+        which = "first table and figure" if not suffix else "second table, `convergence_diagnostic`"
+        stages = "; ".join(
+            f"{', '.join(st.loops)}: {st.n_particles} particles x {st.iterations} iterations, "
+            f"best J = {st.best_cost:.5g} (fitness {st.fitness:.5f}), converged: {st.converged}"
+            for st in (res.theta_stage, res.xy_stage))
+        parts.append(f"**{label}** ({which}): {stages}.")
     text = ("Eq 7, 8, 10 with w from "
             f"{s.w_max:g} to {s.w_min:g}, b_1 = {s.cognitive:g}, b_2 = {s.social:g}, search "
-            f"space [{s.lower:g}, {s.upper:g}] per coefficient, swarm seed {s.seed}.  Each "
-            "particle is scored on the Table 7 step test (the same simulated loop, the whole "
-            "swarm at once) by eq 9 aggregated over the run, fitness = 1 / (1 + mean "
-            "e_theta^2); all particles see the same sensor noise.  PD_x and PD_y keep their "
-            "Table 1 gains: the step test does not excite them, and no batched path cost for "
-            "them exists yet (the paper tunes all three loops).  " + how(cfg, ctx.seed)
-            + "\n\n" + "\n\n".join(parts))
+            f"space [{s.lower:g}, {s.upper:g}] per coefficient, swarm seed {s.seed}; every "
+            "particle of a swarm is simulated at once on the same loop, with the same sensor "
+            "noise, and scored by eq 9 aggregated over the run, fitness = 1 / (1 + mean e^2).  "
+            "Stage 1 tunes PD_theta on the Table 7 step test (J = mean e_theta^2, the criterion "
+            "Table 7 judges); stage 2 tunes PD_x and PD_y with that PD_theta on the default "
+            f"path from the Fig 16 displaced start for {cfg.sim.pso_path_duration:g} s "
+            "(J = mean (e_x^2 + e_y^2)), a shorter swarm run to keep the report within two "
+            "minutes.  'Converged' means the global best improved by less than 0.1 % over the "
+            "last 10 iterations.  " + how(cfg, ctx.seed) + "\n\n" + "\n\n".join(parts))
     return Section(markdown=text, tables=tables, figures=figures)
