@@ -456,7 +456,10 @@ def speed_estimate_filter(window: int, sample_time: float) -> control.TransferFu
     a W-sample moving average of the half-sample averages, unit DC gain and
     ``F(e^(j w T_s)) = e^(-j w T_s W / 2) cos(w T_s / 2) sin(W w T_s / 2) / (W sin(w T_s / 2))``:
     a pure lag of W / 2 samples times a real, mostly positive amplitude.  (The
-    encoder's start-up, while the window fills, is not part of it.)
+    encoder's start-up, while the window fills, is not part of it.)  The
+    trapezoid is the simulator's stand-in for the exact integral of the
+    continuous speed that a real encoder counts; the filter follows the
+    simulator, so that the loop analysed here is the loop it simulates.
 
     Parameters
     ----------
