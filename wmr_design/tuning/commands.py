@@ -47,7 +47,7 @@ def loop_description(config: Any, measurement: str = "window", delay: int = 0) -
     else:
         what = "PWM -> wheel speed sampled exactly (no encoder window)"
         window = {"window_samples": None, "speed_window": None}
-    what += f", extra delay {delay} samples" if delay else ", no extra delay"
+    what += f", extra delay {delay} sample{'s' * (delay != 1)}" if delay else ", no extra delay"
     return {"measurement": measurement, **window, "delay_samples": delay, "description": what}
 
 
