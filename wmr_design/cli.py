@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from . import __version__
@@ -60,6 +61,10 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args) or 0)
+    except BrokenPipeError:
+        # The reader went away (``wmr-design zn | head``): not an error of ours.
+        sys.stdout = open(os.devnull, "w")
+        return 0
     except (ConfigError, ValueError) as exc:
         print(f"wmr-design {args.command}: error: {exc}", file=sys.stderr)
         return 2
