@@ -90,7 +90,8 @@ def main() -> None:
     if err["ours"] > 1e-6:
         raise SystemExit(f"our end point is {err['ours']:.2e} m from the reference")
     best = {k: min(v) for k, v in times.items()}
-    print(f"unicycle, {HORIZON:g} s at {DT * 1e3:g} ms ({t.size - 1} steps), compiled={plant.compiled}")
+    print(f"unicycle, {HORIZON:g} s at {DT * 1e3:g} ms ({t.size - 1} steps), "
+          f"compiled={plant.compiled}")
     for name, label in (("ours", "ours (Plant loop, RK4)"),
                         ("control", "python-control, default tolerances"),
                         ("control_tight", "python-control, rtol 1e-8")):

@@ -74,7 +74,8 @@ def fig16(config: Config | None = None, *, seed: int | None = None, trajectory: 
     config = Config() if config is None else config
     trajectory = default_trajectory(config) if trajectory is None else trajectory
     start = displaced_path_start(config, trajectory)
-    runs = [simulate(config, trajectory, make_controller("aft-pd", config, adaptive_fusion=adaptive),
+    runs = [simulate(config, trajectory,
+                     make_controller("aft-pd", config, adaptive_fusion=adaptive),
                      seed=seed, start=start, duration=duration,
                      name="AFT-PD, " + ("adaptive k" if adaptive else "fixed k"))
             for adaptive in (False, True)]

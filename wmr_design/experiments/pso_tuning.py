@@ -52,7 +52,8 @@ def path_cost(config: Config, trajectory: Any, xy_gains: np.ndarray, theta_gains
 
     xy = np.atleast_2d(np.asarray(xy_gains, dtype=float))
     g = np.column_stack([xy, np.tile(np.asarray(theta_gains, float), (len(xy), 1))])
-    out = path_runs(config, trajectory, g, seed=seed, start=displaced_path_start(config, trajectory),
+    out = path_runs(config, trajectory, g, seed=seed,
+                    start=displaced_path_start(config, trajectory),
                     duration=config.sim.pso_path_duration)
     e_x, e_y, _ = pose_errors(out["x"], out["y"], out["theta"], out["x_d"], out["y_d"],
                               out["theta_d"])

@@ -92,7 +92,8 @@ class Table7Result:
         return figs
 
 
-def table7(config: Config | None = None, *, pso_gains: Any, seed: int | None = None) -> Table7Result:
+def table7(config: Config | None = None, *, pso_gains: Any,
+           seed: int | None = None) -> Table7Result:
     """Run Table 7 (AFT-PD and PSO-PD, same seed)."""
     config = Config() if config is None else config
     seed = config.disturbance.seed if seed is None else int(seed)

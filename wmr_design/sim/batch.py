@@ -90,7 +90,10 @@ def _sx_fuzzy(e, de, cells: list[float]):
     a, b = x - i, y - j
     a0, b0 = 1.0 - a, 1.0 - b
     base = i * 5.0 + j
-    look = lambda off: ca.conditional(base + off, [ca.SX(c) for c in cells], ca.SX(0.0))  # noqa: E731
+    table = [ca.SX(c) for c in cells]
+
+    def look(off):
+        return ca.conditional(base + off, table, ca.SX(0.0))
     w00, w01, w10, w11 = ca.fmin(a0, b0), ca.fmin(a0, b), ca.fmin(a, b0), ca.fmin(a, b)
     num = w00 * look(0) + w01 * look(1) + w10 * look(5) + w11 * look(6)
     return num / (w00 + w01 + w10 + w11)

@@ -123,7 +123,8 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
         raise SimulationError("an HLC needs a reference: pass a ReferenceSelector or a Reference")
     plant = plant_for(config, payload)
     llc = make_llc(config) if llc is None else llc
-    cam = OverheadCamera(config.camera, arena or Arena(), config.markings, stream(seed, "camera"), dt)
+    cam = OverheadCamera(config.camera, arena or Arena(), config.markings, stream(seed, "camera"),
+                         dt)
     enc = WheelEncoders(config.encoder, dt)
     est = PoseEstimator(config.geometry, enc.rad_per_count, cam.measure(*start))
     captures = set(cam.capture_steps(n_steps).tolist())

@@ -48,7 +48,10 @@ def _wrap(a: float) -> float:
     return a - math.pi
 
 
-def compose(a: tuple[float, float, float], d: tuple[float, float, float]) -> tuple[float, float, float]:
+_Pose = tuple[float, float, float]
+
+
+def compose(a: _Pose, d: _Pose) -> _Pose:
     """SE(2) composition ``a (+) d``: pose ``d`` expressed in the frame of pose ``a``.
 
     Examples
@@ -60,8 +63,8 @@ def compose(a: tuple[float, float, float], d: tuple[float, float, float]) -> tup
     return (a[0] + c * d[0] - s * d[1], a[1] + s * d[0] + c * d[1], _wrap(a[2] + d[2]))
 
 
-def between(a: tuple[float, float, float], b: tuple[float, float, float]) -> tuple[float, float, float]:
-    """SE(2) difference: the pose ``d`` of ``b`` in the frame of ``a``, so ``compose(a, d) == b``."""
+def between(a: _Pose, b: _Pose) -> _Pose:
+    """SE(2) difference: the pose ``d`` of ``b`` in the frame of ``a`` (``compose(a, d) == b``)."""
     c, s = math.cos(a[2]), math.sin(a[2])
     dx, dy = b[0] - a[0], b[1] - a[1]
     return (c * dx + s * dy, -s * dx + c * dy, _wrap(b[2] - a[2]))

@@ -50,9 +50,12 @@ def trajectory(config: Config, scenario: Any) -> Any:
 QUICK_DURATION = 4.0
 
 
+DEFAULTS_NOTE = "**Defaults** (first table and figures below).  "
+
 DIAGNOSTIC_NOTE = ("**Diagnostic variant** (second table, figures named `*_diagnostic`; not the "
                    "paper's configuration): PI_offset off and the "
-                   "reference in timed mode (`wmr_design.experiments.scenario.diagnostic_config`).  "
+                   "reference in timed mode "
+                   "(`wmr_design.experiments.scenario.diagnostic_config`).  "
                    "With the defaults the simulated robot does not drive the path: PI_offset with "
                    "the Table 5 gains chatters at the sampling rate on our model, and the nearest "
                    "way-point never advances through a turn in place.  The PSO-PD gains of this "

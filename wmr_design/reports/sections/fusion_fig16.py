@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import DIAGNOSTIC_NOTE, QUICK_DURATION, how, trajectory, variants
+from ._sim import DEFAULTS_NOTE, DIAGNOSTIC_NOTE, QUICK_DURATION, how, trajectory, variants
 
 TITLE = "Fig 16: displaced start, fixed k = 0.5 vs adaptive fusion"
 
@@ -31,7 +31,7 @@ def build(ctx: ReportContext) -> Section:
         verdict = ("Adaptive k keeps the robot closer to the path than fixed k, as in the paper."
                    if ak < fk else "**Our result disagrees with the paper:** adaptive k does not "
                    "keep the robot closer to the path than fixed k here.")
-        head = DIAGNOSTIC_NOTE + "  " if suffix else "**Defaults** (first table and figures below).  "
+        head = DIAGNOSTIC_NOTE + "  " if suffix else DEFAULTS_NOTE
         parts.append(head + verdict)
     text = (f"AFT-PD on the default path, the robot starting {res.offset:g} m to the left of the "
             "first way-point; the first return is the first time the robot is within "

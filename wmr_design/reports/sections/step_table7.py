@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import DIAGNOSTIC_NOTE, how, pso, variants
+from ._sim import DEFAULTS_NOTE, DIAGNOSTIC_NOTE, how, pso, variants
 
 TITLE = "Table 7 and Figs 17-18: 1.0 rad orientation step, AFT-PD vs PSO-PD"
 
@@ -34,7 +34,7 @@ def build(ctx: ReportContext) -> Section:
                       "tighter)**") + "; the paper reports no overshoot for either"
                    + ("." if a.overshoot == 0 and b.overshoot == 0 else
                       ", ours overshoot by a few per cent."))
-        head = DIAGNOSTIC_NOTE + "  " if suffix else "**Defaults** (first table and figures below).  "
+        head = DIAGNOSTIC_NOTE + "  " if suffix else DEFAULTS_NOTE
         parts.append(head + verdict)
     text = (f"A {cfg.sim.step_angle:g} rad step of the heading reference, the robot turning in "
             f"place for {cfg.sim.step_duration:g} s; rise time 10-90 %, overshoot, and the band "

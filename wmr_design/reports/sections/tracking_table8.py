@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..build import ReportContext, Section, Table
-from ._sim import DIAGNOSTIC_NOTE, QUICK_DURATION, how, pso, trajectory, variants
+from ._sim import DEFAULTS_NOTE, DIAGNOSTIC_NOTE, QUICK_DURATION, how, pso, trajectory, variants
 
 TITLE = "Table 8 and Figs 19-22: path tracking, cases A, B, C"
 
@@ -48,7 +48,7 @@ def build(ctx: ReportContext) -> Section:
             verdict += ("  **The robot does not reach the goal in every run**, so small errors "
                         "there mean the nearest-way-point reference waited for a robot that "
                         "did not move (see the final distance to the goal).")
-        head = DIAGNOSTIC_NOTE + "  " if suffix else "**Defaults** (first table and figures below).  "
+        head = DIAGNOSTIC_NOTE + "  " if suffix else DEFAULTS_NOTE
         parts.append(head + verdict
                      + f"  Table `table8{suffix}`, figures `fig19{suffix}`-`fig22{suffix}`.")
     text = (f"The planned default path ({len(traj.path)} vertices, {traj.duration:.1f} s timing "
