@@ -147,11 +147,13 @@ def test_cli_step_json_keys():
     assert 0 < d["rise_time"] < CFG.sim.step_duration
 
 
-@pytest.mark.parametrize("mode,case", [("nearest", "B"), ("timed", "C")])
-def test_batched_path_runs_equal_scalar_runs(l_traj, mode, case):
+@pytest.mark.parametrize("mode,case,offset", [("nearest", "B", "error"), ("timed", "C", "error"),
+                                              ("nearest", "A", "pwm")])
+def test_batched_path_runs_equal_scalar_runs(l_traj, mode, case, offset):
     from wmr_design.sim.batch import path_runs
 
-    cfg = dataclasses.replace(CFG, hlc=dataclasses.replace(CFG.hlc, reference_mode=mode))
+    cfg = dataclasses.replace(CFG, hlc=dataclasses.replace(CFG.hlc, reference_mode=mode),
+                              llc=dataclasses.replace(CFG.llc, offset_output=offset))
     gains = np.array([[1.3, 0.01, 1.2, 0.02, 1.7, 0.01], [0.4, 0.0, 2.0, 0.1, 1.0, 0.05]])
     out = path_runs(cfg, l_traj, gains, case=case, start=(0.5, 0.56, 0.1), duration=1.5)
     for g, k in zip(gains, range(2)):

@@ -160,13 +160,23 @@ def _tick_function(config: Config, window: int, adaptive: bool, payload: bool) -
     a, b = v_cmd * inv_r, w_app * l_over_r
     wl_t, wr_t = a - b, a + b
     pwm_max = float(config.motors.left.pwm_max)
+    offset_pwm = getattr(llc, "offset_output", "error") == "pwm"
     if llc.use_offset:
         delta, io_new = _sx_pi(w_app * (geo.track_width / geo.wheel_radius) + (n_l - n_r), io,
-                               llc.pi_offset.kp, llc.pi_offset.ki, dt, llc.offset_limit)
+                               llc.pi_offset.kp, llc.pi_offset.ki, dt,
+                               pwm_max if offset_pwm else llc.offset_limit)
     else:
         delta, io_new = 0.0, io
-    pl, il_new = _sx_pi((wl_t - n_l) - delta, il, llc.pi_left.kp, llc.pi_left.ki, dt, pwm_max)
-    pr, ir_new = _sx_pi((wr_t - n_r) + delta, ir, llc.pi_right.kp, llc.pi_right.ki, dt, pwm_max)
+    if offset_pwm:                                    # Delta added to the PWM outputs
+        pl, il_new = _sx_pi(wl_t - n_l, il, llc.pi_left.kp, llc.pi_left.ki, dt, pwm_max)
+        pr, ir_new = _sx_pi(wr_t - n_r, ir, llc.pi_right.kp, llc.pi_right.ki, dt, pwm_max)
+        pl = ca.fmin(ca.fmax(pl - delta, -pwm_max), pwm_max)
+        pr = ca.fmin(ca.fmax(pr + delta, -pwm_max), pwm_max)
+    else:                                             # eq 26: Delta added to the errors
+        pl, il_new = _sx_pi((wl_t - n_l) - delta, il, llc.pi_left.kp, llc.pi_left.ki, dt,
+                            pwm_max)
+        pr, ir_new = _sx_pi((wr_t - n_r) + delta, ir, llc.pi_right.kp, llc.pi_right.ki, dt,
+                            pwm_max)
     u = ca.vertcat(_sx_rint(pl), _sx_rint(pr))
     x_next = model.step(x, u, model.params(payload=payload))     # case B: the payload
     # encoders (WheelEncoders.step) and odometry (PoseEstimator.update)
@@ -231,15 +241,11 @@ class BatchTick:
 def _run(config: Config, g: np.ndarray, start: tuple[float, float, float], n_steps: int,
          seed: int, reference, *, adaptive: bool, payload: bool = False,
          perturbation: np.ndarray | None = None, record_reference: bool = False) -> dict:
-    """The batched loop.  ``reference(k, x_hat, y_hat) -> R (n, 5)`` gives each
-    candidate's reference at sample k from its estimated position."""
+    """The batched loop.  ``reference(k, x_hat, y_hat, theta_hat) -> R (n, 5)`` gives
+    each candidate's reference at sample k from its estimated pose."""
     n = g.shape[0]
     dt = config.llc.sample_time
     hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
-    if getattr(config.llc, "offset_output", "error") != "error":
-        raise SimulationError(f"llc.offset_output = {config.llc.offset_output!r}: the batched "
-                              "simulation mirrors the 'error' form of eq 26 only; use the "
-                              "scalar loop")
     cam = OverheadCamera(config.camera, Arena(), config.markings, stream(seed, "camera"), dt)
     enc = WheelEncoders(config.encoder, dt)
     captures = set(cam.capture_steps(n_steps).tolist())
@@ -286,7 +292,7 @@ def _run(config: Config, g: np.ndarray, start: tuple[float, float, float], n_ste
             z[:, 9] = _wrap_sensor(mth + bth)
         active = k % hlc_every == 0
         if active:
-            r = reference(k, z[:, 7], z[:, 8])
+            r = reference(k, z[:, 7], z[:, 8], z[:, 9])
         tp[0] = 1.0 if k == 0 else 0.0                                # PD: first sample
         tp[1] = 1.0 if active else 0.0
         tp[2] = min(k + 1, window)
@@ -339,7 +345,7 @@ def step_responses(config: Config, gains: np.ndarray, *, seed: int | None = None
     adaptive = config.hlc.adaptive_fusion if adaptive_fusion is None else adaptive_fusion
     target = math.remainder(start[2] + angle, _TWO_PI)
     r = np.tile([start[0], start[1], target, 0.0, 0.0], (g.shape[0], 1))
-    out = _run(config, g, start, n_steps, seed, lambda k, px, py: r, adaptive=adaptive)
+    out = _run(config, g, start, n_steps, seed, lambda k, px, py, pth: r, adaptive=adaptive)
     return out["t"], out["theta"]
 
 
@@ -348,11 +354,9 @@ def path_runs(config: Config, trajectory, gains: np.ndarray, *, case: str = "A",
               duration: float | None = None) -> dict[str, np.ndarray]:
     """:func:`wmr_design.sim.closed_loop.simulate` for n fixed-gain (PSO-PD) candidates.
 
-    The reference follows ``config.hlc.reference_mode``: "timed" is the same for
-    every candidate; "nearest" is ``ReferenceSelector.select`` vectorised (the
-    nearest of the ``reference_window`` way-points at and ahead of each
-    candidate's last one, first on ties, v_D raised to ``reference_min_speed``
-    before the last way-point).
+    The reference follows ``config.hlc.reference_mode`` through the runtime
+    ``ReferenceSelector``: one selector for "timed" (the same for every candidate),
+    one per candidate for "nearest" (it depends on each estimated pose).
 
     Returns
     -------
@@ -379,29 +383,21 @@ def path_runs(config: Config, trajectory, gains: np.ndarray, *, case: str = "A",
         sel = ReferenceSelector(trajectory, "timed")
         r = np.empty((n, 5))
 
-        def reference(k, px, py):
+        def reference(k, px, py, pth):
             r[:] = sel.select(None, k * dt)
             return r
     else:
-        xa, ya = np.asarray(trajectory.x, float), np.asarray(trajectory.y, float)
-        th_a, v_a = np.asarray(trajectory.theta, float), np.asarray(trajectory.v, float)
-        w_a = np.asarray(trajectory.omega, float)
-        n_wp = xa.size
-        offsets = np.arange(hl.reference_window)
-        index = np.zeros(n, dtype=np.intp)
-        rows = np.arange(n)
+        # one runtime selector per candidate ("nearest" depends on each estimated pose);
+        # the HLC sees the estimated heading too, so the selectors get the full pose
+        sels = [ReferenceSelector(trajectory, hl.reference_mode, window=hl.reference_window,
+                                  min_speed=hl.reference_min_speed) for _ in range(n)]
+        r = np.empty((n, 5))
 
-        def reference(k, px, py):
-            idx = index[:, None] + offsets
-            valid = idx < n_wp
-            idx = np.minimum(idx, n_wp - 1)
-            dx, dy = xa[idx] - px[:, None], ya[idx] - py[:, None]
-            d2 = np.where(valid, dx * dx + dy * dy, np.inf)
-            index[:] = idx[rows, np.argmin(d2, axis=1)]
-            v = v_a[index]
-            v = np.where((index != n_wp - 1) & (v < hl.reference_min_speed),
-                         hl.reference_min_speed, v)
-            return np.stack([xa[index], ya[index], th_a[index], v, w_a[index]], axis=1)
+        def reference(k, px, py, pth):
+            t = k * dt
+            for i, sel in enumerate(sels):
+                r[i] = sel.select((px[i], py[i], pth[i]), t)
+            return r
     return _run(config, g, start, n_steps, seed, reference, adaptive=hl.adaptive_fusion,
                 payload=case == "B", perturbation=perturbation, record_reference=True)
 
