@@ -74,12 +74,14 @@ def test_nearest_is_monotone_and_windowed():
 
 
 def test_nearest_picks_the_true_nearest_inside_the_window():
+    # on a straight segment the heading term of the pose metric is the same for every
+    # way-point: whatever the robot's heading, the choice is the position-nearest one
     rng = np.random.default_rng(3)
     traj = straight_trajectory(length=2.0, spacing=0.01)
     sel = ReferenceSelector(traj, window=400)
-    p = (0.0, 0.0)
+    p = (0.0, 0.0, 0.0)
     for _ in range(30):
-        p = (p[0] + rng.uniform(0, 0.05), rng.uniform(-0.1, 0.1))
+        p = (p[0] + rng.uniform(0, 0.05), rng.uniform(-0.1, 0.1), rng.uniform(-3.0, 3.0))
         i0 = sel.index
         ref = sel.select(p, 0.0)
         seg = slice(i0, min(i0 + 400, len(traj.x)))

@@ -386,9 +386,10 @@ class HighLevelSettings(_Checked):
         "nearest" mode searches this many way-points at and ahead of the last one
         used (a step costs O(window), not O(N)).
     reference_min_speed : float
-        "nearest" mode: v_D is at least this until the last way-point [m/s], so a
-        profile that starts at rest cannot stall the reference (assumed 0.02 m/s,
-        a creep speed).
+        "nearest" mode: until the last way-point, |v_D| is at least this on a drive
+        and |omega_D| at least this / L in a turn in place (the same wheel creep
+        speed, eq 4) [m/s], so a profile that starts at rest cannot stall the
+        reference (assumed 0.02 m/s, a creep speed).
     fuzzy : FuzzySettings
     least_squares : LeastSquaresSettings
     """

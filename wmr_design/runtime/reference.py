@@ -1,23 +1,50 @@
 """Reference (desired posture q_d of eq 1 with its velocities) selected from a trajectory.
 
 A *trajectory* is any object with equal-length one-dimensional arrays ``t, x, y,
-theta, v, omega`` (time [s], way-point position [m], path tangent [rad], the
-velocity profile v_D [m/s] and omega_D [rad/s]); the planner's ``Trajectory`` is
-one, but this module does not import the planner.
+theta, v, omega`` (time [s], way-point position [m], heading [rad], the velocity
+profile v_D [m/s] and omega_D [rad/s]); the planner's ``Trajectory`` is one, but
+this module does not import the planner.
 
 Two modes (DESIGN.md, "Reference point"):
 
 ``"nearest"`` (default)
-    The paper's robot "returns to the nearest desired way-point".  The selected
-    way-point is the one nearest (Euclidean, position only) to the robot among the
+    The paper's robot "returns to the nearest desired way-point".  *Nearest* is
+    measured in pose space, so that it also works where the planner turns the robot
+    in place (all the way-points of such a turn share one position and differ only
+    in heading): the distance from the robot q_r to way-point q_i is
+
+    .. math::
+
+        d_i^2 = (x_r - x_i)^2 + (y_r - y_i)^2 + \\left(\\ell\\,(\\theta_r - \\theta_i)\\right)^2,
+
+    with the heading difference taken on the unwrapped way-point headings (the
+    robot's heading is unwrapped next to the current way-point's) and the length
+    scale :math:`\\ell` = ``heading_scale``, by default the half-track L of eq 4: a
+    rotation by :math:`\\Delta\\theta` on the spot moves each wheel by
+    :math:`L |\\Delta\\theta|`, a translation by :math:`|\\Delta p|` moves both by
+    :math:`|\\Delta p|`, so d_i is the wheel travel that separates the two postures.
+    On a straight segment the heading term is the same for every way-point and the
+    choice is the position-nearest one, as before.  The search covers the
     ``window`` way-points at and ahead of the last one used, so progress is
-    monotone and a step costs O(window), not O(N).  Its theta is the path tangent
-    and v_D, omega_D come from the velocity profile.  A profile that starts at
-    rest would never move the robot (v_D = 0 at the nearest way-point forever), so
-    v_D is raised to at least ``min_speed`` until the last way-point is reached.
+    monotone and a step costs O(window), not O(N); of equally near way-points the
+    farthest along is taken (a dwell or a repeated way-point is passed, never
+    waited at).  Its theta, v_D and omega_D come from the trajectory.
+
+    A profile that starts at rest would never move the robot (v_D = omega_D = 0 at
+    the nearest way-point forever), so until the last way-point the velocity of the
+    way-point's *motion* is raised to a creep value.  A way-point moves the robot
+    by the step to the next distinct way-point; the step is a *turn* when its
+    rotation dominates in wheel travel (:math:`\\ell |\\Delta\\theta| > |\\Delta p|`,
+    i.e. for :math:`\\ell = L` the centre of rotation lies between the wheels) and a
+    *drive* otherwise.  Drives get :math:`|v_D| \\ge` ``min_speed`` along the step,
+    turns :math:`|\\omega_D| \\ge` ``min_speed`` / :math:`\\ell` in the turn's
+    direction (for :math:`\\ell = L` the same wheel creep speed) with v_D left as
+    it is, so an in-place turn is turned, not crept through.  At the last way-point
+    (the goal at rest) nothing is raised and ``finished`` becomes True; since the
+    search is nearest-first, that happens once the robot reaches or passes the goal.
 ``"timed"``
     q_d(t) from the timing law: linear interpolation of the trajectory at time t
-    (theta interpolated on the unwrapped tangent), held at the end points.
+    (theta interpolated on the unwrapped heading), held at the end points.
 
 Examples
 --------
@@ -30,6 +57,14 @@ Examples
 (0.4, 4)
 >>> ReferenceSelector(traj, mode="timed").select((0, 0, 0), 2.5).x
 0.25
+
+A quarter turn on the spot is followed by the robot's heading:
+
+>>> a = np.linspace(0.0, np.pi / 2, 11)
+>>> turn = SimpleNamespace(t=a, x=0 * a, y=0 * a, theta=a, v=0 * a, omega=0 * a + 1.0)
+>>> sel = ReferenceSelector(turn, heading_scale=0.06)
+>>> round(sel.select((0.0, 0.0, 0.8), 0.0).theta, 4), sel.index     # a[5] = pi / 4
+(0.7854, 5)
 """
 
 from __future__ import annotations
@@ -40,6 +75,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from ..config import Geometry
 from .tracking import wrap_angle
 
 __all__ = ["Reference", "ReferenceSelector", "TrajectoryError"]
@@ -87,7 +123,13 @@ class ReferenceSelector:
     window : int
         Way-points searched at and ahead of the last one used ("nearest").
     min_speed : float
-        Least v_D before the last way-point in "nearest" mode [m/s]; 0 disables.
+        "nearest": least |v_D| on a drive and, divided by ``heading_scale``, least
+        |omega_D| in a turn, before the last way-point [m/s]; 0 disables.
+    heading_scale : float, optional
+        Length that weighs a heading difference against a position difference in
+        "nearest" mode [m] (per rad); default the half-track L of the default
+        :class:`~wmr_design.config.Geometry` (use :meth:`from_config` for another
+        robot's).
 
     Attributes
     ----------
@@ -95,21 +137,27 @@ class ReferenceSelector:
         The way-point last used ("nearest") or the last one at or before t ("timed").
     finished : bool
         "nearest": the last way-point has been selected; "timed": t >= t[-1].
+    min_turn_rate : float
+        ``min_speed / heading_scale`` [rad/s].
 
     Raises
     ------
     TrajectoryError
-        On a missing field, unequal lengths, an empty trajectory or decreasing t.
+        On a missing field, unequal lengths, an empty trajectory, decreasing t, or a
+        bad ``mode``, ``window``, ``min_speed`` or ``heading_scale``.
     """
 
     def __init__(self, trajectory, mode: str = "nearest", *, window: int = 50,
-                 min_speed: float = 0.0) -> None:
+                 min_speed: float = 0.0, heading_scale: float | None = None) -> None:
         if mode not in ("nearest", "timed"):
             raise TrajectoryError(f"mode: expected 'nearest' or 'timed', got {mode!r}")
         if int(window) < 1:
             raise TrajectoryError(f"window: expected an integer >= 1, got {window!r}")
         if not min_speed >= 0.0:
             raise TrajectoryError(f"min_speed: expected a number >= 0, got {min_speed!r}")
+        scale = Geometry().half_track if heading_scale is None else heading_scale
+        if not (math.isfinite(scale) and scale > 0.0):
+            raise TrajectoryError(f"heading_scale: expected a length > 0 [m], got {heading_scale!r}")
         arrays = {}
         for name in _FIELDS:
             if not hasattr(trajectory, name):
@@ -134,17 +182,55 @@ class ReferenceSelector:
         self.mode = mode
         self.window = int(window)
         self.min_speed = float(min_speed)
+        self.heading_scale = float(scale)
+        self.min_turn_rate = self.min_speed / self.heading_scale
         self._n = n
-        self._xa = arrays["x"]
-        self._ya = arrays["y"]
+        theta_u = np.unwrap(arrays["theta"])
+        # way-points as pose-space points (x, y, scale * unwrapped theta), one per column
+        self._pts = np.stack([arrays["x"], arrays["y"], self.heading_scale * theta_u])
+        self._xa, self._ya = self._pts[0], self._pts[1]
+        self._q = np.zeros((3, 1))          # the robot's point, reused by every select
         self._t = arrays["t"].tolist()
         self._x = arrays["x"].tolist()
         self._y = arrays["y"].tolist()
         self._theta = arrays["theta"].tolist()
-        self._theta_u = np.unwrap(arrays["theta"]).tolist()
+        self._theta_u = theta_u.tolist()
         self._v = arrays["v"].tolist()
         self._omega = arrays["omega"].tolist()
+        self._v_near, self._omega_near = self._creep(arrays, theta_u)
         self.reset()
+
+    @classmethod
+    def from_config(cls, trajectory, config, mode: str | None = None) -> "ReferenceSelector":
+        """The selector of ``config``: ``hlc.reference_*`` and L = ``geometry.half_track``.
+
+        ``mode`` overrides ``config.hlc.reference_mode``.
+        """
+        hl = config.hlc
+        return cls(trajectory, hl.reference_mode if mode is None else mode,
+                   window=hl.reference_window, min_speed=hl.reference_min_speed,
+                   heading_scale=config.geometry.half_track)
+
+    def _creep(self, arrays, theta_u: np.ndarray) -> tuple[list, list]:
+        """v_D and omega_D of "nearest" mode, raised to the creep values (module docstring)."""
+        v, omega = arrays["v"].copy(), arrays["omega"].copy()
+        n = self._n
+        if n == 1 or self.min_speed == 0.0:
+            return v.tolist(), omega.tolist()
+        dx, dy, dth = np.diff(arrays["x"]), np.diff(arrays["y"]), np.diff(theta_u)
+        # each way-point moves by its step to the next distinct way-point
+        still = (dx == 0.0) & (dy == 0.0) & (dth == 0.0)
+        nxt = np.minimum.accumulate(np.where(still, n - 2, np.arange(n - 1))[::-1])[::-1]
+        dx, dy, dth = dx[nxt], dy[nxt], dth[nxt]
+        turn = self.heading_scale * np.abs(dth) > np.hypot(dx, dy)
+        th = arrays["theta"][:-1]
+        forward = np.where(dx * np.cos(th) + dy * np.sin(th) < 0.0, -1.0, 1.0)
+        vi, wi = v[:-1], omega[:-1]
+        slow = ~turn & (np.abs(vi) < self.min_speed)
+        vi[slow] = forward[slow] * self.min_speed
+        slow = turn & (np.abs(wi) < self.min_turn_rate)
+        wi[slow] = np.sign(dth[slow]) * self.min_turn_rate
+        return v.tolist(), omega.tolist()
 
     def reset(self) -> None:
         """Start again from the first way-point."""
@@ -172,24 +258,26 @@ class ReferenceSelector:
         if self.mode == "timed":
             return self._timed(t)
         try:
-            px, py = pose.x, pose.y
+            px, py, pth = pose.x, pose.y, pose.theta
         except AttributeError:
-            px, py = pose[0], pose[1]
+            px, py, pth = pose[0], pose[1], pose[2]
         i = self.index
         j = i + self.window
         if j > self._n:
             j = self._n
         if j - i > 1:
-            dx = self._xa[i:j] - px
-            dy = self._ya[i:j] - py
-            i += int((dx * dx + dy * dy).argmin())
+            q = self._q
+            q[0, 0] = px
+            q[1, 0] = py
+            # the robot's heading, unwrapped next to way-point i, in units of length
+            q[2, 0] = self.heading_scale * (self._theta_u[i] + wrap_angle(pth - self._theta_u[i]))
+            d = self._pts[:, i:j] - q
+            d *= d
+            i = j - 1 - int(d.sum(0)[::-1].argmin())   # ties: the farthest along
             self.index = i
-        last = i == self._n - 1
-        self.finished = last
-        v = self._v[i]
-        if not last and v < self.min_speed:
-            v = self.min_speed
-        return Reference(self._x[i], self._y[i], self._theta[i], v, self._omega[i])
+        self.finished = i == self._n - 1
+        return Reference(self._x[i], self._y[i], self._theta[i], self._v_near[i],
+                         self._omega_near[i])
 
     def _timed(self, t: float) -> Reference:
         ts = self._t
