@@ -28,14 +28,42 @@ def quick_pso(settings: PSOSettings) -> PSOSettings:
     return dataclasses.replace(settings, n_particles=6, n_iterations=4)
 
 
-@lru_cache(maxsize=4)
-def pso(config: Config, seed: int, quick: bool) -> Any:
-    """The PSO tuning result (cached: Tables 7 and 8 use its gains)."""
+def _pso_run(config: Config, seed: int, quick: bool) -> Any:
     from ...experiments.pso_tuning import pso_tuning
 
     if quick:
         return pso_tuning(config, seed=seed, settings=quick_pso(config.pso), path_iterations=4)
     return pso_tuning(config, seed=seed)
+
+
+_PSO: dict[tuple, Any] = {}       # results, or futures of a worker process
+_POOL: Any = None
+
+
+def prefetch_pso(config: Config, seed: int, quick: bool) -> None:
+    """Start the diagnostic variant's PSO in a second process (the machine's other core),
+    while this one runs the default variant; :func:`pso` collects it."""
+    global _POOL
+    from concurrent.futures import ProcessPoolExecutor
+    import multiprocessing
+
+    key = (variants(config)[1][2], seed, quick)
+    if key in _PSO:
+        return
+    if _POOL is None:
+        _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    _PSO[key] = _POOL.submit(_pso_run, *key)
+
+
+def pso(config: Config, seed: int, quick: bool) -> Any:
+    """The PSO tuning result (cached: Tables 7 and 8 use its gains)."""
+    key = (config, seed, quick)
+    value = _PSO.get(key)
+    if value is None:
+        value = _PSO[key] = _pso_run(config, seed, quick)
+    elif hasattr(value, "result"):
+        value = _PSO[key] = value.result()
+    return value
 
 
 @lru_cache(maxsize=4)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..build import ReportContext, Section, Table
-from ._sim import how
+from ._sim import how, prefetch_pso
 
 TITLE = "Table 6 and Figs 13-15: motor velocity difference without and with PI_offset"
 
@@ -14,6 +14,7 @@ def build(ctx: ReportContext) -> Section:
     from ...experiments.table6 import PAPER_TABLE6, table6
 
     cfg = ctx.config
+    prefetch_pso(cfg, ctx.seed, ctx.quick)          # the first simulation section starts it
     res = table6(cfg, seed=ctx.seed, duration=3.0 if ctx.quick else None)
     rows = []
     for key, run in (("without", res.without), ("with", res.with_offset)):
