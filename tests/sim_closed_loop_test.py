@@ -1,11 +1,11 @@
 """Closed-loop simulation (wmr_design.sim.closed_loop, .batch) and the simulate/step CLI.
 
-Several tests use a *working* low-level configuration: PI_offset off and the
-reference in "timed" mode.  With the defaults (PI_offset on with the Table 5
-gains, "nearest" reference) the simulated robot does not drive the path (the
-offset loop chatters at the sampling rate; the nearest way-point never advances
-through a turn in place) -- those two defects belong to the runtime controllers
-and are checked, as expected failures, in the two ``xfail`` tests below.
+Several tests use a *working* low-level configuration: PI_offset off (and the
+reference in "timed" mode, so the reference does not wait for the robot).  With
+the default LLC (PI_offset's output added to the wheel errors, eq 26 as printed,
+Table 5 gains) the simulated robot hardly moves: the offset loop chatters at the
+sampling rate; that belongs to the runtime LLC and is checked, as an expected
+failure, in the ``xfail`` test below.
 """
 
 import dataclasses
@@ -53,19 +53,27 @@ def test_straight_run_at_1_8_rad_s_gives_v_equal_1_8_R():
     assert np.mean(s["omega_l"][-1000:]) == pytest.approx(1.8, rel=0.02)
 
 
-@pytest.mark.xfail(reason="runtime LLC: PI_offset with the Table 5 gains chatters at the "
-                          "sampling rate on the model (reported to the lead)", strict=False)
+@pytest.mark.xfail(reason="runtime LLC: PI_offset with the Table 5 gains in eq 26's error form "
+                          "chatters at the sampling rate on the model (reported)", strict=False)
 def test_straight_run_with_default_pi_offset():
     v, _ = straight_speed(CFG)
     assert v == pytest.approx(1.8 * CFG.geometry.wheel_radius, rel=0.05)
 
 
-@pytest.mark.xfail(reason="runtime ReferenceSelector 'nearest' does not advance through a "
-                          "turn in place (all way-points at one position; reported)", strict=False)
-def test_default_configuration_reaches_the_goal(l_traj):
-    cfg = dataclasses.replace(WORKING, hlc=CFG.hlc)     # nearest mode, offset off
+def test_straight_run_with_pi_offset_at_the_pwm_outputs():
+    from wmr_design.experiments.scenario import llc_drives_straight
+
+    cfg = dataclasses.replace(CFG, llc=dataclasses.replace(CFG.llc, offset_output="pwm"))
+    v, s = straight_speed(cfg)
+    assert v == pytest.approx(1.8 * CFG.geometry.wheel_radius, rel=0.02)
+    assert llc_drives_straight(cfg) and llc_drives_straight(WORKING)
+
+
+def test_nearest_reference_reaches_the_goal_through_turns_in_place(l_traj):
+    cfg = dataclasses.replace(WORKING, hlc=CFG.hlc)     # "nearest" mode, PI_offset off
     r = simulate(cfg, l_traj, make_controller("pd", cfg))
     assert r.metrics.reached_goal
+    assert np.max(r.distance[r.t < l_traj.duration]) < 0.02
 
 
 def test_converges_to_the_path_from_a_displaced_start(l_traj):

@@ -16,7 +16,7 @@ from typing import Any
 from ..config import Config, Scenario, default_scenario
 
 __all__ = ["CONTROLLERS", "ExperimentError", "default_trajectory", "make_controller",
-           "diagnostic_config", "displaced_path_start"]
+           "diagnostic_config", "llc_drives_straight", "displaced_path_start"]
 
 #: Controller names of the CLI and the tables.
 CONTROLLERS = ("pd", "pso-pd", "aft-pd")
@@ -69,21 +69,32 @@ def make_controller(name: str, config: Config, *, pso_gains: Any = None,
 
 
 def diagnostic_config(config: Config) -> Config:
-    """``config`` with PI_offset off and the reference in "timed" mode.
+    """``config`` with PI_offset off: a diagnostic, not the paper's configuration.
 
-    Not the paper's configuration: a diagnostic.  With the defaults the simulated
-    robot does not drive the planned path, for two reasons outside the simulator:
-    PI_offset (eq 25-26, Table 5 gains, output added to the wheel errors) chatters
-    at the sampling rate on the robot model, and the "nearest" reference never
-    advances through a turn in place (every way-point of the turn is at the same
-    position).  The report runs the path experiments a second time with both
-    bypassed, labelled as such, so the high-level controllers can be compared.
+    With PI_offset's output added to the wheel errors (``llc.offset_output =
+    "error"``, eq 26 as printed) and the Table 5 gains, the simulated LLC chatters
+    at the sampling rate and the robot hardly moves; the report then runs the path
+    experiments a second time without PI_offset, labelled as such, so the
+    high-level controllers can still be compared (see :func:`llc_drives_straight`).
     """
     import dataclasses
 
-    return dataclasses.replace(config,
-                               llc=dataclasses.replace(config.llc, use_offset=False),
-                               hlc=dataclasses.replace(config.hlc, reference_mode="timed"))
+    return dataclasses.replace(config, llc=dataclasses.replace(config.llc, use_offset=False))
+
+
+def llc_drives_straight(config: Config, tolerance: float = 0.1) -> bool:
+    """Whether the configured LLC holds Table 6's straight run: both wheels within
+    ``tolerance`` (relative) of ``sim.straight_wheel_speed`` over the second second."""
+    import numpy as np
+
+    from ..sim.closed_loop import make_llc, run_loop
+
+    w = config.sim.straight_wheel_speed
+    rec = run_loop(config, (0.3, 1.2, 0.0), 2001,
+                   command=(w * config.geometry.wheel_radius, 0.0), llc=make_llc(config))
+    s = rec.series
+    late = s["t"] >= 1.0
+    return all(abs(np.mean(s[k][late]) - w) <= tolerance * abs(w) for k in ("omega_l", "omega_r"))
 
 
 def displaced_path_start(config: Config, trajectory: Any) -> tuple[float, float, float]:

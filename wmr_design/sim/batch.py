@@ -380,7 +380,7 @@ def path_runs(config: Config, trajectory, gains: np.ndarray, *, case: str = "A",
     perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
                     if case == "C" else None)
     if hl.reference_mode == "timed":
-        sel = ReferenceSelector(trajectory, "timed")
+        sel = ReferenceSelector.from_config(trajectory, config)
         r = np.empty((n, 5))
 
         def reference(k, px, py, pth):
@@ -389,8 +389,7 @@ def path_runs(config: Config, trajectory, gains: np.ndarray, *, case: str = "A",
     else:
         # one runtime selector per candidate ("nearest" depends on each estimated pose);
         # the HLC sees the estimated heading too, so the selectors get the full pose
-        sels = [ReferenceSelector(trajectory, hl.reference_mode, window=hl.reference_window,
-                                  min_speed=hl.reference_min_speed) for _ in range(n)]
+        sels = [ReferenceSelector.from_config(trajectory, config) for _ in range(n)]
         r = np.empty((n, 5))
 
         def reference(k, px, py, pth):

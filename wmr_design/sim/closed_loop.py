@@ -252,9 +252,7 @@ def simulate(config: Config, trajectory: Any, controller: Any, *, case: str = "A
     if duration is None:
         duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
     n_steps = int(round(duration / dt)) + 1
-    hl = config.hlc
-    selector = ReferenceSelector(trajectory, hl.reference_mode, window=hl.reference_window,
-                                 min_speed=hl.reference_min_speed)
+    selector = ReferenceSelector.from_config(trajectory, config)
     perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
                     if case == "C" else None)
     controller.reset()

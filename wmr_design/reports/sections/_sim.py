@@ -47,7 +47,10 @@ def prefetch_pso(config: Config, seed: int, quick: bool) -> None:
     from concurrent.futures import ProcessPoolExecutor
     import multiprocessing
 
-    key = (variants(config)[1][2], seed, quick)
+    runs = variants(config)
+    if len(runs) < 2:
+        return
+    key = (runs[1][2], seed, quick)
     if key in _PSO:
         return
     if _POOL is None:
@@ -81,17 +84,21 @@ QUICK_DURATION = 4.0
 DEFAULTS_NOTE = "**Defaults** (first table and figures below).  "
 
 DIAGNOSTIC_NOTE = ("**Diagnostic variant** (second table, figures named `*_diagnostic`; not the "
-                   "paper's configuration): PI_offset off and the "
-                   "reference in timed mode "
-                   "(`wmr_design.experiments.scenario.diagnostic_config`).  "
-                   "With the defaults the simulated robot does not drive the path: PI_offset with "
-                   "the Table 5 gains chatters at the sampling rate on our model, and the nearest "
-                   "way-point never advances through a turn in place.  The PSO-PD gains of this "
-                   "variant are tuned on it.")
+                   "paper's configuration): PI_offset off "
+                   "(`wmr_design.experiments.scenario.diagnostic_config`).  It is added because "
+                   "the configured LLC fails Table 6's straight run in our simulation "
+                   "(`llc_drives_straight`): PI_offset with the Table 5 gains, its output added "
+                   "to the wheel errors as eq 26 is printed, chatters at the sampling rate and "
+                   "the robot hardly moves.  The PSO-PD gains of this variant are tuned on it.")
 
 
+@lru_cache(maxsize=4)
 def variants(config: Config) -> list[tuple[str, str, Config]]:
-    """(suffix, label, config) of the default run and the diagnostic run."""
-    from ...experiments.scenario import diagnostic_config
+    """(suffix, label, config) of the default run, and of the diagnostic run when the
+    configured LLC cannot drive straight (measured)."""
+    from ...experiments.scenario import diagnostic_config, llc_drives_straight
 
-    return [("", "defaults", config), ("_diagnostic", "diagnostic", diagnostic_config(config))]
+    runs = [("", "defaults", config)]
+    if config.llc.use_offset and not llc_drives_straight(config):
+        runs.append(("_diagnostic", "diagnostic", diagnostic_config(config)))
+    return runs

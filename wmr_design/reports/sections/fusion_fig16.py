@@ -31,7 +31,8 @@ def build(ctx: ReportContext) -> Section:
         verdict = ("Adaptive k keeps the robot closer to the path than fixed k, as in the paper."
                    if ak < fk else "**Our result disagrees with the paper:** adaptive k does not "
                    "keep the robot closer to the path than fixed k here.")
-        head = DIAGNOSTIC_NOTE + "  " if suffix else DEFAULTS_NOTE
+        head = (DIAGNOSTIC_NOTE + "  " if suffix
+                else DEFAULTS_NOTE if len(variants(cfg)) > 1 else "")
         parts.append(head + verdict)
     text = (f"AFT-PD on the default path, the robot starting {res.offset:g} m to the left of the "
             "first way-point; the first return is the first time the robot is within "

@@ -18,7 +18,8 @@ def build(ctx: ReportContext) -> Section:
                 for n, (kp, kd) in zip(("PD_x", "PD_y", "PD_theta"), res.gains)]
         tables["gains" + suffix] = Table(["loop", "k_p", "k_D", "tuned on"], rows)
         figures["convergence" + suffix] = res.plot()
-        which = "first table and figure" if not suffix else "second table, `convergence_diagnostic`"
+        which = ("second table, `convergence_diagnostic`" if suffix
+                 else "first table and figure" if len(variants(cfg)) > 1 else "below")
         stages = "; ".join(
             f"{', '.join(st.loops)}: {st.n_particles} particles x {st.iterations} iterations, "
             f"best J = {st.best_cost:.5g} (fitness {st.fitness:.5f}), converged: {st.converged}"

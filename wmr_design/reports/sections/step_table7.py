@@ -34,7 +34,8 @@ def build(ctx: ReportContext) -> Section:
                       "tighter)**") + "; the paper reports no overshoot for either"
                    + ("." if a.overshoot == 0 and b.overshoot == 0 else
                       ", ours overshoot by a few per cent."))
-        head = DIAGNOSTIC_NOTE + "  " if suffix else DEFAULTS_NOTE
+        head = (DIAGNOSTIC_NOTE + "  " if suffix
+                else DEFAULTS_NOTE if len(variants(cfg)) > 1 else "")
         parts.append(head + verdict)
     text = (f"A {cfg.sim.step_angle:g} rad step of the heading reference, the robot turning in "
             f"place for {cfg.sim.step_duration:g} s; rise time 10-90 %, overshoot, and the band "

@@ -48,7 +48,8 @@ def build(ctx: ReportContext) -> Section:
             verdict += ("  **The robot does not reach the goal in every run**, so small errors "
                         "there mean the nearest-way-point reference waited for a robot that "
                         "did not move (see the final distance to the goal).")
-        head = DIAGNOSTIC_NOTE + "  " if suffix else DEFAULTS_NOTE
+        head = (DIAGNOSTIC_NOTE + "  " if suffix
+                else DEFAULTS_NOTE if len(variants(cfg)) > 1 else "")
         parts.append(head + verdict
                      + f"  Table `table8{suffix}`, figures `fig19{suffix}`-`fig22{suffix}`.")
     text = (f"The planned default path ({len(traj.path)} vertices, {traj.duration:.1f} s timing "
