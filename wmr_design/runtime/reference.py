@@ -157,7 +157,8 @@ class ReferenceSelector:
             raise TrajectoryError(f"min_speed: expected a number >= 0, got {min_speed!r}")
         scale = Geometry().half_track if heading_scale is None else heading_scale
         if not (math.isfinite(scale) and scale > 0.0):
-            raise TrajectoryError(f"heading_scale: expected a length > 0 [m], got {heading_scale!r}")
+            raise TrajectoryError(f"heading_scale: expected a length > 0 [m], "
+                                  f"got {heading_scale!r}")
         arrays = {}
         for name in _FIELDS:
             if not hasattr(trajectory, name):
