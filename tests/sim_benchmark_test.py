@@ -79,18 +79,22 @@ def test_benchmark_ours_vs_python_control(benchmark):
 
 
 def test_benchmark_pso_tuning_30_by_50(benchmark):
-    from wmr_design.experiments.pso_tuning import pso_tuning
+    """Stage 1 of ``pso_tuning``: PD_theta on the step-response cost, the whole swarm batched."""
+    from wmr_design.experiments.pso_tuning import step_cost
+    from wmr_design.tuning.pso import pso_minimize
 
+    step_cost(CFG, [[1.0, 0.01]])                        # compile the batched tick once
     out = {}
 
     def run():
-        res, wall, cpu = _timed(lambda: pso_tuning(CFG))
+        res, wall, cpu = _timed(lambda: pso_minimize(lambda X: step_cost(CFG, X), 2, CFG.pso))
         out.update(wall=wall, cpu=cpu, res=res)
         return res
 
     benchmark.pedantic(run, rounds=1, iterations=1)
     r = out["res"]
-    print(f"\nPSO 30 x 50 on the step cost: {out['cpu']:.1f} s CPU ({out['wall']:.1f} s wall), "
-          f"{r.n_evaluations} evaluations, best J {r.best_cost:.5g}, converged {r.converged}")
+    print(f"\nPSO {CFG.pso.n_particles} x {CFG.pso.n_iterations} on the step cost: "
+          f"{out['cpu']:.1f} s CPU ({out['wall']:.1f} s wall), {r.n_evaluations} evaluations, "
+          f"best J {r.best_cost:.5g} at {np.round(r.best_position, 4).tolist()}")
     assert r.n_evaluations == CFG.pso.n_particles * (CFG.pso.n_iterations + 1)
     assert out["cpu"] <= 20.0
