@@ -28,8 +28,7 @@ def trajectory():
 def test_hlc_step_within_budget(benchmark, cls, trajectory):
     """One HLC sample as the deploy loop runs it: reference selection + controller step."""
     hl = CFG.hlc
-    selector = ReferenceSelector(trajectory, hl.reference_mode, window=hl.reference_window,
-                                 min_speed=hl.reference_min_speed)
+    selector = ReferenceSelector.from_config(trajectory, CFG)
     hlc = cls.from_config(CFG)
     i = [0]
 

@@ -226,8 +226,7 @@ def deploy(config: Config, goal: tuple[float, float], *, port: str | None = None
         plan = plan_path(scene.obstacles, start=scene.pose[:2], goal=goal, config=config,
                          arena=arena)
         traj = build_trajectory(plan.path, config, initial_heading=scene.pose[2])
-        selector = ReferenceSelector(traj, hl.reference_mode, window=hl.reference_window,
-                                     min_speed=hl.reference_min_speed)
+        selector = ReferenceSelector.from_config(traj, config)
         probe = copy.deepcopy(hlc)
         ref0 = selector.select(scene.pose, 0.0)
         selector.reset()
