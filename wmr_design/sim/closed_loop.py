@@ -93,8 +93,9 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     n_steps : int
         Number of samples.
     hlc : object, optional
-        High-level controller with ``step(pose, reference) -> Command(v, omega)``;
-        None runs the LLC on the constant ``command``.
+        High-level controller with ``step(pose, reference) -> Command(v, omega)`` and
+        ``last`` (its ``HLCRecord``: gains and fusion k, recorded each step); None runs
+        the LLC on the constant ``command``.
     reference : ReferenceSelector or Reference, optional
         Where the reference comes from (required with ``hlc``).
     command : tuple of float
@@ -202,8 +203,12 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
 
 
 def path_vertices(trajectory: Any) -> np.ndarray:
-    """The poly-line behind a trajectory: its first and last way-points and the points
-    where its direction of travel changes (m x 2)."""
+    """The poly-line behind a trajectory (m x 2): its ``path`` attribute when it has one
+    (the planner's ``Trajectory``), else its first and last way-points and the points
+    where its direction of travel changes."""
+    path = getattr(trajectory, "path", None)
+    if path is not None:
+        return np.asarray(path, dtype=float).reshape(-1, 2)
     xy = np.stack([np.asarray(trajectory.x, float), np.asarray(trajectory.y, float)], axis=1)
     keep = np.r_[True, np.any(np.abs(np.diff(xy, axis=0)) > 1e-12, axis=1)]
     xy = xy[keep]
