@@ -135,11 +135,14 @@ def _cli(argv):
     return rc, buf.getvalue()
 
 
-def test_cli_simulate_json_keys(monkeypatch):
+def test_cli_simulate_json_keys(monkeypatch, tmp_path):
     import wmr_design.experiments.pso_tuning as pt
 
     monkeypatch.setattr(pt, "tuned_gains", lambda cfg, seed=None: ((1.3, 0.008),) * 3)
-    rc, out = _cli(["simulate", "--controller", "pso-pd", "--case", "A", "--json"])
+    png = tmp_path / "run.png"
+    rc, out = _cli(["simulate", "--controller", "pso-pd", "--case", "A", "--json",
+                    "--plot", str(png)])
+    assert png.stat().st_size > 10_000
     assert rc == 0
     d = json.loads(out)
     for key in ("e_x", "e_y", "e_theta"):
