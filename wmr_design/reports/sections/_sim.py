@@ -54,8 +54,19 @@ def prefetch_pso(config: Config, seed: int, quick: bool) -> None:
     if key in _PSO:
         return
     if _POOL is None:
+        import atexit
+
         _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        atexit.register(_shutdown)
     _PSO[key] = _POOL.submit(_pso_run, *key)
+
+
+def _shutdown() -> None:
+    """Stop the worker process (after its result is collected, or at exit)."""
+    global _POOL
+    if _POOL is not None:
+        _POOL.shutdown(wait=True, cancel_futures=True)
+        _POOL = None
 
 
 def pso(config: Config, seed: int, quick: bool) -> Any:
@@ -66,6 +77,8 @@ def pso(config: Config, seed: int, quick: bool) -> Any:
         value = _PSO[key] = _pso_run(config, seed, quick)
     elif hasattr(value, "result"):
         value = _PSO[key] = value.result()
+        if not any(hasattr(v, "result") for v in _PSO.values()):
+            _shutdown()
     return value
 
 
