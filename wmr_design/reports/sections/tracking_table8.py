@@ -10,7 +10,7 @@ TITLE = "Table 8 and Figs 19-22: path tracking, cases A, B, C"
 HEADER = ["Controller", "Case", "e_x AME (m)", "e_x RMSE", "e_y AME (m)", "e_y RMSE",
           "e_theta AME (rad)", "e_theta RMSE", "paper e_x AME", "paper e_x RMSE",
           "paper e_y AME", "paper e_y RMSE", "paper e_theta AME", "paper e_theta RMSE",
-          "reached goal", "final distance to goal (m)"]
+          "reached goal", "final distance to goal (m)", "longest excursion off the path (s)"]
 
 
 def _run(ctx: ReportContext, cfg):
@@ -26,7 +26,8 @@ def _run(ctx: ReportContext, cfg):
         paper = PAPER_TABLE8.get((ctrl, case))
         pv = [v for pair in paper for v in pair] if paper else ["-"] * 6
         rows.append([LABELS[ctrl], case, m.e_x.ame, m.e_x.rmse, m.e_y.ame, m.e_y.rmse,
-                     m.e_theta.ame, m.e_theta.rmse, *pv, m.reached_goal, m.goal_distance])
+                     m.e_theta.ame, m.e_theta.rmse, *pv, m.reached_goal, m.goal_distance,
+                     "never back" if m.time_to_return == float("inf") else m.time_to_return])
     cases = [c for c in "ABC" if ("aft-pd", c) in res.runs and ("pso-pd", c) in res.runs]
     agree = all(res.runs[("aft-pd", c)].metrics.e_y.rmse < res.runs[("pso-pd", c)].metrics.e_y.rmse
                 for c in cases)
@@ -59,7 +60,9 @@ def build(ctx: ReportContext) -> Section:
             f"{cfg.disturbance.perturbation_hold:g} s); case B carries "
             f"{cfg.chassis.payload_mass:g} kg in the model.  Errors are eq 5 of the true pose "
             "against the selected way-point: e_x is along the robot's heading and e_y across it "
-            "(the paper calls them lateral and longitudinal).  " + how(cfg, ctx.seed)
+            "(the paper calls them lateral and longitudinal).  The longest excursion is the "
+            f"longest time spent more than {cfg.sim.path_tolerance:g} m from the path (the "
+            "paper: AFT-PD returns to the path within 1.20 s in case C).  " + how(cfg, ctx.seed)
             + ("  Quick report: each run is cut to the first "
                f"{QUICK_DURATION:g} s." if ctx.quick else "")
             + "\n\n" + "\n\n".join(parts))
