@@ -1,21 +1,22 @@
-"""Batched simulation: a whole PSO swarm's step responses in one vectorised run.
+"""Batched simulation: a whole PSO swarm simulated together (step test and path runs).
 
 The PSO of :mod:`wmr_design.experiments.pso_tuning` scores every particle
-(candidate PD gains) on the Table 7 step test.  Running the scalar loop of
-:mod:`.closed_loop` once per particle costs ~0.1 s each (1500 runs for 30 x 50),
-so this module runs the *same* loop for n candidates at once: every quantity is
-an array over candidates, and one sample of the whole loop except the camera
+(candidate PD gains) on the Table 7 step test and on a path run.  Running the
+scalar loop of :mod:`.closed_loop` once per particle costs ~0.15 s per simulated
+4 s (1530 runs for 30 x 50), so this module runs the *same* loop for n
+fixed-gain (PSO-PD) candidates at once: every quantity is an array over
+candidates, and one sample of the whole loop except the camera and the reference
 (HLC, LLC, robot dynamics, encoders, odometry) is a CasADi SX function mapped over
 the candidates and compiled to C (:class:`BatchTick`: one call per sample for the
 whole swarm); the camera frames and their latency-compensated resets, rare events,
-stay in numpy.
+stay in numpy, and the reference comes from the runtime ``ReferenceSelector``.
 
 The computations mirror, operation by operation, the runtime classes the scalar
 loop calls: eq 5 (``runtime.tracking``), eq 6 with the first-sample rule and the
 wrapped angle difference (``runtime.pd.PD``), the fusion of eq 21-23 with the
 Table 4 tuner (``FuzzyGainTuner.evaluate_array``) or a fixed k
-(``runtime.fusion``), the LLC of eq 24-26 with conditional-integration
-anti-windup and PWM rounding (``runtime.llc``, ``runtime.pi``), and the sensors
+(``runtime.fusion``), the LLC of eq 24-26 in both ``offset_output`` forms with the
+PI anti-windup and PWM rounding (``runtime.llc``, ``runtime.pi``), and the sensors
 of :mod:`.sensors` fed by the same random stream (the camera noise is drawn once
 per frame and shared by all candidates, as every scalar run of the same seed
 sees it).  ``tests/sim_closed_loop_test.py`` checks the batch against the scalar
