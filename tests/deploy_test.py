@@ -184,17 +184,10 @@ def _clearance(truth, scenario) -> float:
 def test_deploy_reaches_the_goal_of_the_default_scenario(tmp_path):
     """End to end: virtual robot over the pty and the MJPEG camera, the whole default path.
 
-    The robot file is hardware/robot.toml with one override that works around a
-    problem of the LLC measured on the model (not of the link or deploy): with the
-    Table 5 PI_offset gains the LLC limit-cycles (the wheels reach 0.13 rad/s of a
-    3.69 rad/s target with true speeds, 1.7 rad/s with the encoder estimate;
-    without PI_offset it tracks to 1e-3).  Remove it when that is fixed.
+    The robot file is hardware/robot.toml as shipped.
     """
-    text = ROBOT_TOML.read_text().replace("use_offset = true", "use_offset = false")
-    robot = tmp_path / "robot.toml"
-    robot.write_text(text)
     rc, run_dir, summary, truth = _deploy_against_virtual_robot(tmp_path, timeout=150.0,
-                                                                config=robot)
+                                                                config=ROBOT_TOML)
     scenario = default_scenario()
     assert rc == 0, summary["reason"]
     assert summary["reached_goal"]

@@ -1,11 +1,8 @@
 """Closed-loop simulation (wmr_design.sim.closed_loop, .batch) and the simulate/step CLI.
 
-Several tests use a *working* low-level configuration: PI_offset off (and the
-reference in "timed" mode, so the reference does not wait for the robot).  With
-the default LLC (PI_offset's output added to the wheel errors, eq 26 as printed,
-Table 5 gains) the simulated robot hardly moves: the offset loop chatters at the
-sampling rate; that belongs to the runtime LLC and is checked, as an expected
-failure, in the ``xfail`` test below.
+The default configuration runs the LLC without PI_offset (``llc.use_offset``): with
+the Table 5 PI_offset gains the simulated LLC chatters and the robot hardly moves,
+which ``test_paper_pi_offset_fails_the_straight_run`` records as the reason.
 """
 
 import dataclasses
@@ -24,15 +21,12 @@ from wmr_design.sim.batch import step_responses
 from wmr_design.sim.closed_loop import make_llc, run_loop, simulate, simulate_step
 
 CFG = Config()
-WORKING = dataclasses.replace(
-    CFG, llc=dataclasses.replace(CFG.llc, use_offset=False),
-    hlc=dataclasses.replace(CFG.hlc, reference_mode="timed"))
 L_PATH = np.array([[0.5, 0.5], [1.3, 0.5], [1.3, 1.2]])
 
 
 @pytest.fixture(scope="module")
 def l_traj():
-    return build_trajectory(L_PATH, WORKING, initial_heading=0.0)
+    return build_trajectory(L_PATH, CFG, initial_heading=0.0)
 
 
 def straight_speed(config):
@@ -46,40 +40,46 @@ def straight_speed(config):
 
 
 def test_straight_run_at_1_8_rad_s_gives_v_equal_1_8_R():
-    v, s = straight_speed(WORKING)
+    v, s = straight_speed(CFG)
     R = CFG.geometry.wheel_radius
     assert v == pytest.approx(1.8 * R, rel=0.02)
     assert abs(s["y"][-1] - s["y"][0]) < 0.005          # and it goes straight
     assert np.mean(s["omega_l"][-1000:]) == pytest.approx(1.8, rel=0.02)
 
 
-@pytest.mark.xfail(reason="runtime LLC: PI_offset with the Table 5 gains in eq 26's error form "
-                          "chatters at the sampling rate on the model (reported)", strict=False)
-def test_straight_run_with_default_pi_offset():
-    v, _ = straight_speed(CFG)
-    assert v == pytest.approx(1.8 * CFG.geometry.wheel_radius, rel=0.05)
+def test_paper_pi_offset_fails_the_straight_run():
+    """Why ``llc.use_offset`` defaults to False: the paper's LLC (eq 26 as printed,
+    Table 5 PI_offset gains) does not hold the 1.8 rad/s straight run on our model.
+    If this starts to fail, the LLC drives with PI_offset: revisit the default."""
+    from wmr_design.experiments.scenario import llc_drives_straight
+
+    paper = dataclasses.replace(CFG, llc=dataclasses.replace(CFG.llc, use_offset=True))
+    v, _ = straight_speed(paper)
+    assert v < 0.5 * 1.8 * CFG.geometry.wheel_radius
+    assert not llc_drives_straight(paper)
 
 
 def test_straight_run_with_pi_offset_at_the_pwm_outputs():
     from wmr_design.experiments.scenario import llc_drives_straight
 
-    cfg = dataclasses.replace(CFG, llc=dataclasses.replace(CFG.llc, offset_output="pwm"))
+    cfg = dataclasses.replace(CFG, llc=dataclasses.replace(CFG.llc, offset_output="pwm",
+                                                           use_offset=True))
     v, s = straight_speed(cfg)
     assert v == pytest.approx(1.8 * CFG.geometry.wheel_radius, rel=0.02)
-    assert llc_drives_straight(cfg) and llc_drives_straight(WORKING)
+    assert llc_drives_straight(cfg) and llc_drives_straight(CFG)
 
 
 def test_nearest_reference_reaches_the_goal_through_turns_in_place(l_traj):
-    cfg = dataclasses.replace(WORKING, hlc=CFG.hlc)     # "nearest" mode, PI_offset off
-    r = simulate(cfg, l_traj, make_controller("pd", cfg))
+    assert CFG.hlc.reference_mode == "nearest"
+    r = simulate(CFG, l_traj, make_controller("pd", CFG))
     assert r.metrics.reached_goal
     assert np.max(r.distance[r.t < l_traj.duration]) < 0.02
 
 
 def test_converges_to_the_path_from_a_displaced_start(l_traj):
-    r = simulate(WORKING, l_traj, make_controller("aft-pd", WORKING), start=(0.5, 0.55, 0.0))
+    r = simulate(CFG, l_traj, make_controller("aft-pd", CFG), start=(0.5, 0.55, 0.0))
     assert r.distance[0] == pytest.approx(0.05, abs=1e-9)
-    back = r.t[np.argmax(r.distance <= WORKING.sim.path_tolerance)]
+    back = r.t[np.argmax(r.distance <= CFG.sim.path_tolerance)]
     assert 0.0 < back < 8.0                               # first return within 8 s
     along = (r.t > 8.0) & (r.t < 14.0)                    # the rest of the path, before the end
     assert np.max(r.distance[along]) < 0.01
@@ -89,7 +89,7 @@ def test_converges_to_the_path_from_a_displaced_start(l_traj):
 def test_cases_b_and_c_raise_the_errors_of_fixed_pd(l_traj):
     rmse = {}
     for case in "ABC":
-        vals = [simulate(WORKING, l_traj, make_controller("pd", WORKING), case=case, seed=s)
+        vals = [simulate(CFG, l_traj, make_controller("pd", CFG), case=case, seed=s)
                 .metrics.e_theta.rmse for s in (1, 2)]
         rmse[case] = np.mean(vals)
     assert rmse["B"] > rmse["A"]
@@ -97,7 +97,7 @@ def test_cases_b_and_c_raise_the_errors_of_fixed_pd(l_traj):
 
 
 def test_same_seed_same_numbers_other_seed_other_noise(l_traj):
-    runs = [simulate(WORKING, l_traj, make_controller("aft-pd", WORKING), case="C", seed=s,
+    runs = [simulate(CFG, l_traj, make_controller("aft-pd", CFG), case="C", seed=s,
                      duration=4.0) for s in (3, 3, 4)]
     assert np.array_equal(runs[0].theta, runs[1].theta)
     assert runs[0].metrics.to_dict() == runs[1].metrics.to_dict()
@@ -105,7 +105,7 @@ def test_same_seed_same_numbers_other_seed_other_noise(l_traj):
 
 
 def test_result_series_and_to_dict(l_traj):
-    r = simulate(WORKING, l_traj, make_controller("aft-pd", WORKING), duration=1.0)
+    r = simulate(CFG, l_traj, make_controller("aft-pd", CFG), duration=1.0)
     n = len(r.t)
     assert n == 1001 and all(len(getattr(r, k)) == n for k in r._SERIES)
     assert set(r.gains) == {"kp_x", "kp_y", "kp_theta", "kd_x", "kd_y", "kd_theta"}
@@ -178,11 +178,11 @@ def test_pso_tuning_small_swarm(l_traj):
     from wmr_design.config import PSOSettings
     from wmr_design.experiments.pso_tuning import pso_tuning, step_cost
 
-    res = pso_tuning(WORKING, settings=PSOSettings(n_particles=4, n_iterations=3),
+    res = pso_tuning(CFG, settings=PSOSettings(n_particles=4, n_iterations=3),
                      trajectory=l_traj, path_iterations=2)
     assert all(0.0 <= v <= 2.0 for pair in res.gains for v in pair)
     for st in (res.theta_stage, res.xy_stage):
         assert np.all(np.diff(st.history) <= 0.0)          # the global best never worsens
     # the reported best cost is the cost of the reported gains
-    again = step_cost(WORKING, [res.gains[2]])[0]
+    again = step_cost(CFG, [res.gains[2]])[0]
     assert again == pytest.approx(res.theta_stage.best_cost, rel=1e-12)

@@ -426,7 +426,14 @@ class LowLevelSettings(_Checked):
         Table 5 (tuned by Ziegler-Nichols in the paper).  Wheel PIs map a
         wheel-speed error in rad/s to PWM counts.
     use_offset : bool
-        Run PI_offset (eq 25-26); Table 6 compares both.
+        Run PI_offset (eq 25-26).  Default **False**, a measured departure from
+        the paper's Fig 5: on our motor model the Table 5 PI_offset gains make the
+        LLC chatter in both readings of eq 26 (``offset_output``), with the true
+        wheel speeds as well as with the encoder estimate (straight run at
+        1.8 rad/s: the wheels average 0.31 rad/s in "error" mode; the true
+        wheel-speed difference RMSE rises from 0.06 to 1.3 rad/s in "pwm" mode),
+        so a default with it would not drive the robot.  Table 6 runs both; set
+        it true to run the paper's LLC.
     offset_limit : float
         |Delta omega_wh| of eq 26 is saturated to this wheel speed [rad/s]
         (assumed: about half the TT motor's 20.9 rad/s no-load speed); "error"
@@ -442,7 +449,7 @@ class LowLevelSettings(_Checked):
     pi_left: PIGains = field(default_factory=lambda: PIGains(kp=21.283, ki=1.483e4))
     pi_right: PIGains = field(default_factory=lambda: PIGains(kp=22.655, ki=1.434e4))
     pi_offset: PIGains = field(default_factory=lambda: PIGains(kp=6.668, ki=4.153e4))
-    use_offset: bool = True
+    use_offset: bool = False
     offset_limit: float = _num(10.0, "|Delta omega_wh| limit [rad/s]", gt=0)
     offset_output: str = "error"
 
@@ -558,10 +565,34 @@ class EncoderSettings(_Checked):
         +-2 rad/s oscillations; measured with ``wmr_design.sim.closed_loop.run_loop``,
         straight run at 1.8 rad/s, PI_offset off); 2 ms keeps a margin.  Its
         resolution is one count per window, 1.36 rad/s.
+    estimator : str
+        How the MCU turns counts into N_l, N_r (``sim.sensors.WheelEncoders``):
+        "window" = counts over ``speed_window``; "edge_timing" = the M/T method of
+        a timer input capture, counts between the first and the last encoder edge
+        inside ``speed_window`` (or the last two edges, up to
+        ``standstill_timeout``) divided by their time difference (assumed; the
+        paper does not say how its MCU estimates speed).
+    timer_resolution : float
+        Tick of the input-capture timer that time-stamps the edges [s]
+        ("edge_timing" only): 1 us (assumed: a 16-bit timer of an 8-bit MCU at
+        16 MHz with prescaler 16).
+    standstill_timeout : float
+        "edge_timing": with no edge for this long the speed is reported as 0 [s].
+        50 ms (assumed): the slowest speed it sees is one count per 50 ms,
+        0.055 rad/s with the default encoder.
     """
 
     counts_per_wheel_rev: int = _int(2304, "counts per wheel revolution", ge=1)
     speed_window: float = _num(0.002, "[s]", gt=0)
+    estimator: str = "window"
+    timer_resolution: float = _num(1.0e-6, "input-capture tick [s]", gt=0)
+    standstill_timeout: float = _num(0.05, "[s]", gt=0)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.estimator not in ("window", "edge_timing"):
+            raise ConfigError(f"encoder.estimator: expected 'window' or 'edge_timing', "
+                              f"got {self.estimator!r}")
 
 
 @dataclass(frozen=True)
