@@ -176,13 +176,17 @@ def test_batched_path_runs_equal_scalar_runs(l_traj, mode, case, offset):
 
 def test_pso_tuning_small_swarm(l_traj):
     from wmr_design.config import PSOSettings
-    from wmr_design.experiments.pso_tuning import pso_tuning, step_cost
+    from wmr_design.experiments.pso_tuning import pso_tuning, step_cost, tuning_noise_seed
 
     res = pso_tuning(CFG, settings=PSOSettings(n_particles=4, n_iterations=3),
                      trajectory=l_traj, path_iterations=2)
     assert all(0.0 <= v <= 2.0 for pair in res.gains for v in pair)
     for st in (res.theta_stage, res.xy_stage):
         assert np.all(np.diff(st.history) <= 0.0)          # the global best never worsens
-    # the reported best cost is the cost of the reported gains
-    again = step_cost(CFG, [res.gains[2]])[0]
+    # the reported best cost is the cost of the reported gains, under the tuning noise,
+    # which is not the noise of the evaluation seed
+    noise = tuning_noise_seed(res.seed)
+    assert noise != res.seed
+    again = step_cost(CFG, [res.gains[2]], seed=noise)[0]
     assert again == pytest.approx(res.theta_stage.best_cost, rel=1e-12)
+    assert step_cost(CFG, [res.gains[2]], seed=res.seed)[0] != again

@@ -16,6 +16,11 @@ J = mean e^2 (DESIGN.md):
 
 ``converged`` records, per stage, whether the global best improved by less than
 0.1 % over the last 10 iterations.
+
+The tuning runs see their own sensor noise, :func:`tuning_noise_seed` of the
+evaluation seed, not the noise the Table 7 and Table 8 runs of that seed see: the
+PSO-PD gains are not fitted to the very noise realisation they are judged on
+(AFT-PD has no such chance).
 """
 
 from __future__ import annotations
@@ -30,7 +35,8 @@ from ..config import Config
 from ..sim.batch import path_runs, step_responses
 from ..sim.result import pose_errors
 
-__all__ = ["PSOStage", "PSOTuningResult", "pso_tuning", "step_cost", "path_cost", "tuned_gains"]
+__all__ = ["PSOStage", "PSOTuningResult", "pso_tuning", "step_cost", "path_cost", "tuned_gains",
+           "tuning_noise_seed"]
 
 
 def step_cost(config: Config, theta_gains: np.ndarray, *, seed: int | None = None) -> np.ndarray:
@@ -135,6 +141,21 @@ class PSOTuningResult:
         return fig
 
 
+def tuning_noise_seed(seed: int) -> int:
+    """The sensor-noise seed of the PSO's tuning runs for evaluation seed ``seed``.
+
+    Drawn from ``SeedSequence([seed, "pso tuning"])``, so it differs from ``seed``
+    and from the small seeds the experiments evaluate on.
+
+    >>> tuning_noise_seed(0) == tuning_noise_seed(0) != 0
+    True
+    """
+    import zlib
+
+    ss = np.random.SeedSequence([int(seed), zlib.crc32(b"pso tuning")])
+    return int(ss.generate_state(1, np.uint32)[0])
+
+
 def _stage(res: Any, loops: tuple[str, ...], n_particles: int) -> PSOStage:
     return PSOStage(loops=loops, best_position=np.asarray(res.best_position, float),
                     best_cost=float(res.best_cost), history=np.asarray(res.history, float),
@@ -151,8 +172,9 @@ def pso_tuning(config: Config | None = None, *, seed: int | None = None,
     ----------
     config : Config, optional
     seed : int, optional
-        Seed of the simulated sensor noise (default ``config.disturbance.seed``); the
-        swarms' own seed is ``settings.seed``.
+        The evaluation seed (default ``config.disturbance.seed``); the tuning runs'
+        sensor noise is :func:`tuning_noise_seed` of it; the swarms' own seed is
+        ``settings.seed``.
     settings : PSOSettings, optional
         Override ``config.pso`` (e.g. a smaller swarm in tests).
     trajectory : optional
@@ -167,11 +189,12 @@ def pso_tuning(config: Config | None = None, *, seed: int | None = None,
     seed = config.disturbance.seed if seed is None else int(seed)
     settings = config.pso if settings is None else settings
     trajectory = default_trajectory(config) if trajectory is None else trajectory
-    r1 = pso_minimize(lambda X: step_cost(config, X, seed=seed), 2, settings, vectorized=True)
+    noise = tuning_noise_seed(seed)
+    r1 = pso_minimize(lambda X: step_cost(config, X, seed=noise), 2, settings, vectorized=True)
     theta = (float(r1.best_position[0]), float(r1.best_position[1]))
     iters = config.sim.pso_path_iterations if path_iterations is None else int(path_iterations)
     s2 = dataclasses.replace(settings, n_iterations=iters)
-    r2 = pso_minimize(lambda X: path_cost(config, trajectory, X, theta, seed=seed), 4, s2,
+    r2 = pso_minimize(lambda X: path_cost(config, trajectory, X, theta, seed=noise), 4, s2,
                       vectorized=True)
     kx, dx, ky, dy = (float(v) for v in r2.best_position)
     return PSOTuningResult(gains=((kx, dx), (ky, dy), theta),
@@ -194,7 +217,8 @@ def tuned_gains(config: Config, seed: int | None = None) -> tuple[tuple[float, f
     from ..models.compiled import cache_dir
 
     seed = config.disturbance.seed if seed is None else int(seed)
-    key = hashlib.sha256(f"{to_toml_string(config)}\nseed={seed}".encode()).hexdigest()[:16]
+    key = hashlib.sha256(f"{to_toml_string(config)}\nseed={seed}\n"
+                         f"noise={tuning_noise_seed(seed)}".encode()).hexdigest()[:16]
     path = cache_dir() / f"pso_gains_{key}.json"
     if path.exists():
         try:
