@@ -8,7 +8,8 @@ import pytest
 from wmr_design.config import Config, Geometry, LowLevelSettings, PIGains
 from wmr_design.runtime import ControllerError, LowLevelController
 
-CFG = Config()
+# The paper's LLC, PI_offset on (the package default runs without it: config.LowLevelSettings).
+CFG = dataclasses.replace(Config(), llc=dataclasses.replace(Config().llc, use_offset=True))
 R, L = 0.0325, 0.06
 
 

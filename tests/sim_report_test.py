@@ -21,8 +21,10 @@ def _check(out, quick):
     files = {p.name for p in out.iterdir()}
     assert set(EXPECTED) <= files
     text = (out / "README.md").read_text()
-    for title in ("Table 6", "Fig 16", "PSO tuning", "Table 7", "Table 8", "Diagnostic variant"):
+    for title in ("Table 6", "Fig 16", "PSO tuning", "Table 7", "Table 8"):
         assert title in text
+    # the default LLC drives Table 6's straight run, so no diagnostic variant is added
+    assert "Diagnostic variant" not in text
     rows = (out / "tracking_table8_table8.csv").read_text().strip().splitlines()
     assert len(rows) == 1 + 9                           # 3 controllers x 3 cases
     assert "0.058" in (out / "tracking_table8_table8.csv").read_text()   # paper beside ours
@@ -44,3 +46,19 @@ def test_quick_report_is_deterministic(tmp_path):
 def test_full_report(tmp_path):
     res = build_report(tmp_path / "full", progress=False)
     _check(res.out_dir, False)
+
+
+def test_diagnostic_variant_when_the_configured_llc_fails(tmp_path):
+    """The paper's LLC (PI_offset on, Table 5 gains) fails the straight run on our model:
+    the report then adds the path runs without PI_offset, labelled as a diagnostic."""
+    import dataclasses
+
+    from wmr_design.config import Config
+
+    cfg = Config()
+    paper = dataclasses.replace(cfg, llc=dataclasses.replace(cfg.llc, use_offset=True))
+    res = build_report(tmp_path / "d", quick=True, progress=False, config=paper,
+                       sections=["wmr_design.reports.sections.fusion_fig16"])
+    text = (res.out_dir / "README.md").read_text()
+    assert "Diagnostic variant" in text
+    assert (res.out_dir / "fusion_fig16_fig16_diagnostic.csv").exists()
