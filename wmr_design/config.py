@@ -580,6 +580,10 @@ class EncoderSettings(_Checked):
         "edge_timing": with no edge for this long the speed is reported as 0 [s].
         50 ms (assumed): the slowest speed it sees is one count per 50 ms,
         0.055 rad/s with the default encoder.
+    edge_decay : bool
+        "edge_timing": bound |N| by one count over the time since the last edge,
+        so a slowing wheel is seen before its next edge (else the estimate is held
+        up to ``standstill_timeout``).  Default True (a common M/T refinement).
     """
 
     counts_per_wheel_rev: int = _int(2304, "counts per wheel revolution", ge=1)
@@ -587,6 +591,7 @@ class EncoderSettings(_Checked):
     estimator: str = "window"
     timer_resolution: float = _num(1.0e-6, "input-capture tick [s]", gt=0)
     standstill_timeout: float = _num(0.05, "[s]", gt=0)
+    edge_decay: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -245,6 +245,10 @@ def _run(config: Config, g: np.ndarray, start: tuple[float, float, float], n_ste
     """The batched loop.  ``reference(k, x_hat, y_hat, theta_hat) -> R (n, 5)`` gives
     each candidate's reference at sample k from its estimated pose."""
     n = g.shape[0]
+    if config.encoder.estimator != "window":
+        raise SimulationError(f"the batched loop models only encoder.estimator = 'window', got "
+                              f"{config.encoder.estimator!r}; run the scalar loop "
+                              "(wmr_design.sim.closed_loop) or set encoder.estimator = 'window'")
     dt = config.llc.sample_time
     hlc_every = max(1, int(round(config.hlc.sample_time / dt)))
     cam = OverheadCamera(config.camera, Arena(), config.markings, stream(seed, "camera"), dt)

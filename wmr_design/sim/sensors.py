@@ -11,7 +11,8 @@ These classes model what those sensors report, not the true state:
   arena, DESIGN.md); position = red centroid, heading = direction red -> green, both
   computed from the quantised pixel centroids as the detector does.
 - :class:`WheelEncoders`: integer counts (``counts_per_wheel_rev``) of the wheel
-  angles and the MCU's moving-window speed estimate over ``speed_window``.
+  angles and the MCU's speed estimate: counts over a moving window
+  (``speed_window``) or the time between time-stamped encoder edges (M/T method).
 - :class:`PoseEstimator`: encoder odometry between camera frames, reset on each
   frame.  A frame is ``latency`` s old when it arrives, so the reset puts the robot
   at the camera pose composed with the odometry increment since the capture (the
@@ -142,29 +143,87 @@ class OverheadCamera:
         return xm, ym, heading
 
 
+class _EdgeTimer:
+    """One wheel's input capture and M/T speed estimate (``EncoderSettings.estimator =
+    "edge_timing"``); see :class:`WheelEncoders`."""
+
+    def __init__(self, encoder: EncoderSettings, dt: float) -> None:
+        self.tick = encoder.timer_resolution
+        self.window_ticks = encoder.speed_window / encoder.timer_resolution
+        self.timeout_ticks = encoder.standstill_timeout / encoder.timer_resolution
+        self.rad_per_count = _TWO_PI / encoder.counts_per_wheel_rev
+        self.decay = encoder.edge_decay
+        self.dt = dt
+        self.edges: deque[tuple[int, int]] = deque()   # (timer ticks, count after the edge)
+
+    def update(self, k: int, a0: float, a1: float, c0: int, c1: int) -> float:
+        """Record the edges of sample ``k`` (angle ``a0 -> a1``, count ``c0 -> c1``
+        in counts) and return the speed estimate at its end [rad/s]."""
+        edges = self.edges
+        if c1 != c0:
+            step = 1 if c1 > c0 else -1
+            # edge j is where the count angle crosses j (up) or j + 1 (down)
+            inv = 1.0 / (a1 - a0)
+            t0 = k * self.dt
+            for c in range(c0 + step, c1 + step, step):
+                level = c if step > 0 else c + 1
+                t = t0 + (level - a0) * inv * self.dt
+                edges.append((math.floor(t / self.tick), c))
+        now = (k + 1) * self.dt / self.tick
+        start = now - self.window_ticks
+        while len(edges) > 2 and edges[0][0] < start:
+            edges.popleft()
+        if len(edges) < 2 or now - edges[-1][0] > self.timeout_ticks:
+            return 0.0
+        (t_a, c_a), (t_b, c_b) = edges[0], edges[-1]
+        speed = (c_b - c_a) * self.rad_per_count / (max(t_b - t_a, 1) * self.tick)
+        quiet = now - t_b - 1.0          # ticks surely without an edge since the last one
+        if self.decay and quiet > 0.0:
+            bound = self.rad_per_count / (quiet * self.tick)
+            speed = max(-bound, min(bound, speed))
+        return speed
+
+
 class WheelEncoders:
-    """Quadrature wheel encoders and the MCU's moving-window speed estimate (paper 3.1).
+    """Quadrature wheel encoders and the MCU's speed estimate (paper 3.1).
 
     Parameters
     ----------
     encoder : EncoderSettings
-        Counts per wheel revolution and the speed-estimate window.
+        Counts per wheel revolution, the speed-estimate window and the estimator.
     dt : float
         Sampling period of the MCU [s] (the LLC's T_s).
 
     Notes
     -----
     The true wheel angles are integrated from the wheel speeds by the trapezoidal
-    rule; a count is ``floor(angle * counts_per_wheel_rev / 2 pi)``.  The speed
-    estimate is ``(c[n] - c[n - W]) * 2 pi / (counts_per_wheel_rev * W dt)`` with
-    ``W = round(speed_window / dt)`` samples (fewer while the window fills).  With
-    the defaults one count is 2.7 mrad and the speed resolution 0.136 rad/s.
+    rule; a count is ``floor(angle * counts_per_wheel_rev / 2 pi)``.  Two speed
+    estimators (``encoder.estimator``):
+
+    - "window": ``(c[n] - c[n - W]) * 2 pi / (counts_per_wheel_rev * W dt)`` with
+      ``W = round(speed_window / dt)`` samples (fewer while the window fills).
+      With the defaults one count is 2.7 mrad and the speed resolution 1.36 rad/s.
+    - "edge_timing" (M/T method): every count change is an edge, time-stamped by
+      an input-capture timer.  Inside a sample the angle is taken linear in time
+      (the trapezoidal increment spread evenly), so the edge of count level j is at
+      ``t_k + dt (j - a_0) / (a_1 - a_0)`` (angles in counts), quantised down to
+      ``timer_resolution``.  The estimate at the end of a sample is ``(c_b - c_a) *
+      2 pi / (counts_per_wheel_rev (t_b - t_a))`` over the first edge a and the
+      last edge b inside the last ``speed_window``; with fewer than two edges
+      inside it, over the last two edges; 0 when the last edge is more than
+      ``standstill_timeout`` old or fewer than two edges were seen.  With
+      ``edge_decay`` the estimate is bounded by one count over the time surely
+      without an edge since the last one (its age less one timer tick), so a
+      slowing wheel shows before its next edge; without it the estimate is held
+      between edges.
     """
 
     def __init__(self, encoder: EncoderSettings, dt: float) -> None:
         self.rad_per_count = _TWO_PI / encoder.counts_per_wheel_rev
         self.counts_per_rad = encoder.counts_per_wheel_rev / _TWO_PI
         self.window = max(1, int(round(encoder.speed_window / dt)))
+        self.estimator = encoder.estimator
+        self._encoder = encoder
         self.dt = dt
         self.reset()
 
@@ -180,6 +239,10 @@ class WheelEncoders:
         self._hist_r = [0] * self.window
         self._i = 0
         self._n = 0
+        self._k = 0
+        if self.estimator == "edge_timing":
+            self._timer_l = _EdgeTimer(self._encoder, self.dt)
+            self._timer_r = _EdgeTimer(self._encoder, self.dt)
 
     def step(self, omega_l: float, omega_r: float) -> tuple[float, float, int, int]:
         """Advance one sample with the true wheel speeds at its end.
@@ -192,13 +255,20 @@ class WheelEncoders:
             Count increments during this sample (odometry input).
         """
         h = 0.5 * self.dt
+        a0_l, a0_r = self.angle_l, self.angle_r
         self.angle_l += h * (self.prev_l + omega_l)
         self.angle_r += h * (self.prev_r + omega_r)
         self.prev_l, self.prev_r = omega_l, omega_r
         cl = math.floor(self.angle_l * self.counts_per_rad)
         cr = math.floor(self.angle_r * self.counts_per_rad)
-        d_l, d_r = cl - self.count_l, cr - self.count_r
+        c0_l, c0_r = self.count_l, self.count_r
+        d_l, d_r = cl - c0_l, cr - c0_r
         self.count_l, self.count_r = cl, cr
+        if self.estimator == "edge_timing":
+            k, cpr = self._k, self.counts_per_rad
+            self._k = k + 1
+            return (self._timer_l.update(k, a0_l * cpr, self.angle_l * cpr, c0_l, cl),
+                    self._timer_r.update(k, a0_r * cpr, self.angle_r * cpr, c0_r, cr), d_l, d_r)
         i = self._i
         old_l, old_r = self._hist_l[i], self._hist_r[i]
         self._hist_l[i], self._hist_r[i] = cl, cr
