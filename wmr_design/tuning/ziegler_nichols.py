@@ -80,6 +80,8 @@ __all__ = [
     "reaction_rules",
     "speed_estimate_filter",
     "motor_loop",
+    "offset_loop",
+    "closed_loop_pole_radius",
 ]
 
 
@@ -566,3 +568,85 @@ def motor_loop(config: Config, side: Literal["left", "right"] = "left", wheel_sp
         loop = loop * control.tf([1.0], np.r_[1.0, np.zeros(int(delay))], ts)
     loop.input_labels, loop.output_labels = labels
     return loop
+
+
+def offset_loop(config: Config, mode: Literal["error", "pwm"] | None = None,
+                wheel_speed: float = 1.8, *, measurement: Literal["window", "exact"] = "window",
+                delay: int = 0) -> control.TransferFunction:
+    """The loop PI_offset closes (eq 25-26): Delta -> N_r - N_l with both wheel PIs closed.
+
+    Parameters
+    ----------
+    config : Config
+        Wheel PI gains ``llc.pi_left``, ``llc.pi_right`` and the motors.
+    mode : {"error", "pwm"}, optional
+        Where Delta enters (``LowLevelSettings.offset_output``, default the
+        config's): "error", added to the wheel-speed errors as eq 26 is printed,
+        gives ``T_l + T_r`` with ``T = C P / (1 + C P)``; "pwm", added to the PWM
+        outputs, gives ``P_l / (1 + C_l P_l) + P_r / (1 + C_r P_r)``.
+    wheel_speed : float
+        Operating point of both motors [rad/s] (default 1.8, Table 6).
+    measurement : {"window", "exact"}
+        The speed the wheel PIs and PI_offset see, as in :func:`motor_loop`.
+        The linear model of the "edge_timing" estimator is taken to be the same
+        window filter: its estimate averages the speed between edges inside the
+        same window.
+    delay : int
+        Extra delay of each wheel loop in samples, as in :func:`motor_loop`.
+
+    Returns
+    -------
+    control.TransferFunction
+        Discrete at ``llc.sample_time``; PI_offset as a P gain K in unit negative
+        feedback around it is the loop :func:`ultimate_gain` analyses
+        (the sign: Delta > 0 slows the left wheel and speeds up the right, so it
+        lowers ``N_l - N_r``, the measured part of PI_offset's error).
+
+    Raises
+    ------
+    ZieglerNicholsError
+        If ``mode`` is not "error" or "pwm", or a wheel loop with its PI is unstable.
+
+    Notes
+    -----
+    Ziegler-Nichols' rules assume a plant whose phase falls steadily.  With the
+    Table 5 wheel gains our wheel loops are lightly damped (a resonance near
+    110 rad/s, |T| about 4 there), so ``T_l + T_r`` has a sharp peak well below
+    the phase crossover, and the integral action of a PI can destabilise the loop
+    there although its gain is far below K_u: check a tuned PI with
+    :func:`closed_loop_pole_radius`.
+    """
+    mode = config.llc.offset_output if mode is None else mode
+    if mode not in ("error", "pwm"):
+        raise ZieglerNicholsError(f"offset_loop: mode: expected 'error' or 'pwm', got {mode!r}")
+    ts = config.llc.sample_time
+    parts = []
+    for side, gains in (("left", config.llc.pi_left), ("right", config.llc.pi_right)):
+        p = motor_loop(config, side, wheel_speed=wheel_speed, measurement=measurement,
+                       delay=delay)
+        c = PIDGains(gains.kp, gains.ki).transfer_function(ts)
+        closed = control.feedback(c * p, 1) if mode == "error" else control.feedback(p, c)
+        closed = control.minreal(closed, tol=1e-9, verbose=False)
+        if not _is_stable(closed):
+            raise ZieglerNicholsError(f"offset_loop: the {side} wheel loop with its PI "
+                                      f"(kp {gains.kp:g}, ki {gains.ki:g}) is unstable; "
+                                      "tune the wheel PIs first")
+        parts.append(closed)
+    loop = parts[0] + parts[1]
+    loop.input_labels, loop.output_labels = ["Delta"], ["N_r - N_l"]
+    return loop
+
+
+def closed_loop_pole_radius(sys: control.LTI, gains: PIDGains) -> float:
+    """Largest pole modulus of the discrete unit-feedback loop ``C sys``, C the PI(D)
+    ``gains`` at ``sys.dt`` (:meth:`PIDGains.transfer_function`): < 1 is stable.
+
+    Raises
+    ------
+    ZieglerNicholsError
+        If ``sys`` is not discrete-time.
+    """
+    if not sys.isdtime(strict=True):
+        raise ZieglerNicholsError("closed_loop_pole_radius: expected a discrete-time plant")
+    loop = control.feedback(gains.transfer_function(sys.dt) * sys, 1)
+    return float(np.max(np.abs(loop.poles())))
