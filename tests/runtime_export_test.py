@@ -45,7 +45,10 @@ def test_adapted_centres_are_saved(tmp_path):
     ctl = AFTPD.from_config(CFG)
     _drive(ctl, 300)
     save_controller(ctl, tmp_path / "a.toml")
-    assert load_controller(tmp_path / "a.toml").centers == pytest.approx(ctl.centers)
+    loaded = load_controller(tmp_path / "a.toml").centers
+    assert loaded.keys() == ctl.centers.keys()
+    for name, centres in ctl.centers.items():   # approx() takes no nested dicts in pytest >= 9.2
+        assert loaded[name] == pytest.approx(centres, rel=1e-12), name
 
 
 @pytest.mark.parametrize("text, match", [
