@@ -1,5 +1,6 @@
 """The MCU's edge-timing (M/T) wheel speed estimate (sim.sensors.WheelEncoders)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -100,7 +101,29 @@ def test_config_rejects_an_unknown_estimator():
 
 
 def test_batched_loop_refuses_edge_timing():
-    cfg = Config()
-    cfg = type(cfg)(**{**cfg.__dict__, "encoder": EDGE})
+    cfg = dataclasses.replace(Config(), encoder=EDGE)
     with pytest.raises(SimulationError, match="estimator"):
         step_responses(cfg, np.ones((2, 6)), duration=0.01)
+
+
+def test_virtual_mcu_runs_the_configured_estimator():
+    from wmr_design.link import protocol as P
+    from wmr_design.models.robot import robot_model
+    from wmr_design.sim.plant import Plant
+    from wmr_design.virtual.mcu import McuEmulator
+
+    cfg = dataclasses.replace(Config(), encoder=EDGE)
+    model = robot_model(cfg)
+    mcu = McuEmulator(cfg, Plant(model.step, model.params()), model.initial_state(0.5, 0.5, 0.0))
+    assert mcu.encoders.estimator == "edge_timing"
+    v = 1.8 * cfg.geometry.wheel_radius                 # both wheels at 1.8 rad/s (eq 4)
+    err = []
+    for k in range(1000):
+        if k % 100 == 0:                                # well inside the watchdog time
+            mcu.receive(P.encode(P.Drive(v=v, omega=0.0), seq=1 + k // 100))
+        mcu.step()
+        if k >= 500:
+            err.append(mcu.n_l - float(mcu.state[3]))
+    # the M/T estimate tracks the true speed far inside the window's 1.36 rad/s resolution
+    assert np.sqrt(np.mean(np.square(err))) < 0.1       # (the window estimate: 0.64)
+    assert abs(float(mcu.state[3]) - 1.8) < 0.3

@@ -3,7 +3,7 @@
 :class:`McuEmulator` does what the robot's 8-bit MCU does every T_s = 1 ms
 (paper 3.1): decode the bytes that arrived from the serial line
 (:mod:`wmr_design.link.protocol`), run the watchdog, read the wheel encoders
-(:class:`wmr_design.sim.sensors.WheelEncoders`, the moving-window speed estimate
+(:class:`wmr_design.sim.sensors.WheelEncoders`, with the speed estimate of ``encoder.estimator``,
 N_l, N_r), run the runtime low-level controller (PI_left, PI_right, PI_offset,
 eq 24-26) and apply its PWM to the robot dynamics (a :class:`wmr_design.sim.plant.Plant`
 of :func:`wmr_design.models.robot.robot_model`), and queue TELEMETRY, PONG, ACK
