@@ -1,6 +1,5 @@
 """PSO optimiser (eq 7, 8, 10) on test functions with known optima."""
 
-import dataclasses
 
 import numpy as np
 import pytest

@@ -14,7 +14,6 @@ Targets: AFT-PD step <= 50 us (issue; aim 20 us), fixed PD <= 5 us, LLC <= 10 us
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import statistics
 import time

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from wmr_design.config import Config, FuzzySettings, LeastSquaresSettings
+from wmr_design.config import Config, FuzzySettings
 from wmr_design.runtime import (AFTPD, KD_RULES, KP_RULES, PSOPD, Command, ControllerError,
                                 FixedPD, Fusion, FuzzyGainTuner, Reference)
 from wmr_design.runtime.prediction import predict_tracking_cost

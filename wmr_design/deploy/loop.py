@@ -206,7 +206,7 @@ def deploy(config: Config, goal: tuple[float, float], *, port: str | None = None
     LinkError, CameraError, DeployError, BudgetError, ConfigError
         Before the robot moves, when something is missing or impossible.
     """
-    dep, hl = config.deploy, config.hlc
+    dep = config.deploy
     arena = Arena(width=dep.arena_width, height=dep.arena_height)
     hlc = make_controller(config, controller)
     check_budget(config)  # the configuration's own numbers, before touching the robot

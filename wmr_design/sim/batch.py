@@ -33,7 +33,7 @@ import numpy as np
 from ..config import Arena, Config
 from ..models.compiled import FastStepper
 from ..runtime.fuzzy import K_RULES, FuzzyGainTuner
-from .closed_loop import _MODELS, SimulationError
+from .closed_loop import _MODELS, SimulationError, path_run
 from .disturbances import stream
 from .sensors import OverheadCamera, WheelEncoders
 
@@ -369,21 +369,13 @@ def path_runs(config: Config, trajectory, gains: np.ndarray, *, case: str = "A",
         ``t`` (n_steps,) and ``x, y, theta, x_d, y_d, theta_d`` (n, n_steps).
     """
     from ..runtime.reference import ReferenceSelector
-    from .disturbances import angular_perturbation, check_case
 
     g = _gains(gains)
     n = g.shape[0]
-    case = check_case(case)
-    seed = config.disturbance.seed if seed is None else int(seed)
+    case, seed, start, n_steps, perturbation = path_run(config, trajectory, case, seed, start,
+                                                        duration)
     dt = config.llc.sample_time
-    if start is None:
-        start = (float(trajectory.x[0]), float(trajectory.y[0]), float(trajectory.theta[0]))
-    if duration is None:
-        duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
-    n_steps = int(round(duration / dt)) + 1
     hl = config.hlc
-    perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
-                    if case == "C" else None)
     if hl.reference_mode == "timed":
         sel = ReferenceSelector.from_config(trajectory, config)
         r = np.empty((n, 5))

@@ -38,7 +38,7 @@ from .plant import Plant
 from .result import SimulationResult
 from .sensors import OverheadCamera, PoseEstimator, WheelEncoders
 
-__all__ = ["LoopRecord", "run_loop", "simulate", "simulate_step", "path_vertices",
+__all__ = ["LoopRecord", "run_loop", "simulate", "simulate_step", "path_vertices", "path_run",
            "make_llc", "SimulationError"]
 
 _NAN = float("nan")
@@ -220,6 +220,29 @@ def path_vertices(trajectory: Any) -> np.ndarray:
     return np.vstack([xy[0], xy[1:-1][turn], xy[-1]])
 
 
+def path_run(config: Config, trajectory: Any, case: str = "A", seed: int | None = None,
+             start: tuple[float, float, float] | None = None,
+             duration: float | None = None) -> tuple[str, int, tuple, int, np.ndarray | None]:
+    """The set-up of a path run, shared by :func:`simulate` and ``batch.path_runs``.
+
+    Returns ``(case, seed, start, n_steps, perturbation)``: the checked case, the
+    seed (default ``config.disturbance.seed``), the start pose (default the first
+    way-point), the number of T_s samples (default duration: the trajectory's plus
+    ``config.sim.settle_time``) and case C's perturbation of omega_c (None otherwise).
+    """
+    case = check_case(case)
+    seed = config.disturbance.seed if seed is None else int(seed)
+    dt = config.llc.sample_time
+    if start is None:
+        start = (float(trajectory.x[0]), float(trajectory.y[0]), float(trajectory.theta[0]))
+    if duration is None:
+        duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
+    n_steps = int(round(duration / dt)) + 1
+    perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
+                    if case == "C" else None)
+    return case, seed, start, n_steps, perturbation
+
+
 def simulate(config: Config, trajectory: Any, controller: Any, *, case: str = "A",
              seed: int | None = None, start: tuple[float, float, float] | None = None,
              duration: float | None = None, name: str | None = None,
@@ -249,17 +272,9 @@ def simulate(config: Config, trajectory: Any, controller: Any, *, case: str = "A
     arena : Arena, optional
         The scenario's arena (the camera mapping spans it).
     """
-    case = check_case(case)
-    seed = config.disturbance.seed if seed is None else int(seed)
-    dt = config.llc.sample_time
-    if start is None:
-        start = (float(trajectory.x[0]), float(trajectory.y[0]), float(trajectory.theta[0]))
-    if duration is None:
-        duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
-    n_steps = int(round(duration / dt)) + 1
+    case, seed, start, n_steps, perturbation = path_run(config, trajectory, case, seed, start,
+                                                        duration)
     selector = ReferenceSelector.from_config(trajectory, config)
-    perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
-                    if case == "C" else None)
     controller.reset()
     rec = run_loop(config, start, n_steps, hlc=controller, reference=selector, payload=case == "B",
                    perturbation=perturbation, seed=seed, arena=arena)
