@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from functools import lru_cache
 from typing import Any
 
@@ -10,17 +11,31 @@ from ...config import Config, PSOSettings
 
 #: How the simulated numbers are obtained (one line under each table).
 HOW = ("Ours: closed-loop simulation at T_s = 1 ms of the CasADi robot model (two TT gear "
-       "motors, chassis, RK4 with 10 sub-steps), the runtime LLC (Table 5 PIs) and HLC classes, "
+       "motors, chassis, RK4 with 10 sub-steps), the runtime LLC ({llc}) and HLC classes, "
        "an overhead camera at {fps:g} fps with {lat:g} ms latency, {noise:g} px centroid noise and "
-       "whole-pixel quantisation of the 640 x 480 mapping, {cpr} count/rev encoders with a "
-       "{win:g} ms moving-window speed estimate and odometry between frames; seed {seed}.")
+       "whole-pixel quantisation of the 640 x 480 mapping, {cpr} count/rev encoders with "
+       "{estimate} and odometry between frames; seed {seed}.")
 
 
 def how(config: Config, seed: int) -> str:
     """The HOW line filled in from ``config``."""
-    c, e = config.camera, config.encoder
+    c = config.camera
     return HOW.format(fps=c.fps, lat=c.latency * 1e3, noise=c.centroid_noise_px,
-                      cpr=e.counts_per_wheel_rev, win=e.speed_window * 1e3, seed=seed)
+                      cpr=config.encoder.counts_per_wheel_rev,
+                      estimate=speed_estimate(config), seed=seed,
+                      llc="Table 5 PI_left and PI_right, PI_offset "
+                          + ("on" if config.llc.use_offset else "off: llc.use_offset"))
+
+
+def speed_estimate(config: Config) -> str:
+    """The MCU's wheel-speed estimate of ``config.encoder``, in words."""
+    e = config.encoder
+    if e.estimator == "window":
+        res = 2 * math.pi / e.counts_per_wheel_rev / e.speed_window
+        return (f"a {e.speed_window * 1e3:g} ms moving-window speed estimate "
+                f"({res:.2f} rad/s per count)")
+    return (f"an edge-timing speed estimate ({e.timer_resolution * 1e6:g} us timer, "
+            f"{e.speed_window * 1e3:g} ms window)")
 
 
 def quick_pso(settings: PSOSettings) -> PSOSettings:

@@ -32,13 +32,14 @@ def build(ctx: ReportContext) -> Section:
             f"omega_c = 0) for {res.without.t[-1]:g} s, no high-level controller.  AME and RMSE "
             "of the MCU's encoder estimates N_l - N_r over the whole run (start-up included), "
             "as the paper measures; beside them the same for the true wheel-speed difference "
-            "of the model, which the encoder estimate's quantisation "
-            f"({2 * np.pi / cfg.encoder.counts_per_wheel_rev / cfg.encoder.speed_window:.2f} "
-            "rad/s per count) hides.  " + how(cfg, ctx.seed) + "\n\n"
+            "of the model, which the encoder estimate's quantisation may hide.  "
+            + how(cfg, ctx.seed) + "\n\n"
             + ("PI_offset reduces the true difference, as in the paper."
                if true_better else
-               "**Our result disagrees with the paper:** PI_offset (Table 5 gains, its output "
-               "added to the wheel errors as eq 26 is printed) does not reduce the true "
+               "**Our result disagrees with the paper:** PI_offset "
+               f"(kp {cfg.llc.pi_offset.kp:g}, ki {cfg.llc.pi_offset.ki:g}, its output "
+               + ("added to the wheel errors as eq 26 is printed" if cfg.llc.offset_output ==
+                  "error" else "added to the PWM outputs") + ") does not reduce the true "
                "difference in our model; it makes the two wheel loops chatter at the sampling "
                "rate (see the mean speed column and Fig 14).")
             + ("" if enc_better == true_better else
