@@ -853,7 +853,8 @@ class SimulationSettings(_Checked):
         displaced start for this long [s] (the recovery the two loops govern; kept
         short so the report stays within its time budget).
     pso_path_iterations : int
-        PSO of PD_x and PD_y: iterations d_max (the swarm size is ``pso.n_particles``).
+        PSO of PD_x and PD_y: iterations d_max (the swarm size is ``pso.n_particles``);
+        50 as stage 1: at 20 the swarm had not converged (best J still falling).
     """
 
     settle_time: float = _num(3.0, "[s]", ge=0)
@@ -865,7 +866,7 @@ class SimulationSettings(_Checked):
     step_duration: float = _num(4.0, "[s]", gt=0)
     steady_state_window: float = _num(1.0, "[s], DESIGN.md", gt=0)
     pso_path_duration: float = _num(3.0, "[s]", gt=0)
-    pso_path_iterations: int = _int(20, "d_max of the PD_x, PD_y swarm", ge=1)
+    pso_path_iterations: int = _int(50, "d_max of the PD_x, PD_y swarm", ge=1)
 
 
 @dataclass(frozen=True)

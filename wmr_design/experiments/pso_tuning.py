@@ -11,8 +11,8 @@ J = mean e^2 (DESIGN.md):
 2. PD_x and PD_y (4 coefficients) with the PD_theta of stage 1, on the default path
    from the Fig 16 displaced start for ``sim.pso_path_duration`` s,
    J = mean (e_x^2 + e_y^2) of eq 5, ``pso.n_particles`` particles x
-   ``sim.pso_path_iterations`` iterations (shorter than stage 1 to keep the report
-   within its time budget).
+   ``sim.pso_path_iterations`` iterations (a 3 s horizon by default, short to keep
+   the report within its time budget).
 
 ``converged`` records, per stage, whether the global best improved by less than
 0.1 % over the last 10 iterations.

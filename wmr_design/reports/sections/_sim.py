@@ -56,16 +56,14 @@ _POOL: Any = None
 
 
 def prefetch_pso(config: Config, seed: int, quick: bool) -> None:
-    """Start the diagnostic variant's PSO in a second process (the machine's other core),
-    while this one runs the default variant; :func:`pso` collects it."""
+    """Start the last variant's PSO in a second process (the machine's other core): the
+    default's while this process runs Table 6 and Fig 16, or the diagnostic variant's
+    while this one tunes the default; :func:`pso` collects it."""
     global _POOL
     from concurrent.futures import ProcessPoolExecutor
     import multiprocessing
 
-    runs = variants(config)
-    if len(runs) < 2:
-        return
-    key = (runs[1][2], seed, quick)
+    key = (variants(config)[-1][2], seed, quick)
     if key in _PSO:
         return
     if _POOL is None:

@@ -29,11 +29,12 @@ def build(ctx: ReportContext) -> Section:
             f"{s.w_max:g} to {s.w_min:g}, b_1 = {s.cognitive:g}, b_2 = {s.social:g}, search "
             f"space [{s.lower:g}, {s.upper:g}] per coefficient, swarm seed {s.seed}; every "
             "particle of a swarm is simulated at once on the same loop, with the same sensor "
-            "noise, and scored by eq 9 aggregated over the run, fitness = 1 / (1 + mean e^2).  "
+            "noise (a stream of its own, not the noise the Table 7 and 8 runs see), and "
+            "scored by eq 9 aggregated over the run, fitness = 1 / (1 + mean e^2).  "
             "Stage 1 tunes PD_theta on the Table 7 step test (J = mean e_theta^2, the criterion "
             "Table 7 judges); stage 2 tunes PD_x and PD_y with that PD_theta on the default "
             f"path from the Fig 16 displaced start for {cfg.sim.pso_path_duration:g} s "
-            "(J = mean (e_x^2 + e_y^2)), a shorter swarm run to keep the report within two "
-            "minutes.  'Converged' means the global best improved by less than 0.1 % over the "
+            "(J = mean (e_x^2 + e_y^2); the short horizon keeps the report within two "
+            "minutes).  'Converged' means the global best improved by less than 0.1 % over the "
             "last 10 iterations.  " + how(cfg, ctx.seed) + "\n\n" + "\n\n".join(parts))
     return Section(markdown=text, tables=tables, figures=figures)
