@@ -46,6 +46,23 @@ def test_camera_quantisation_bounded_by_half_a_pixel():
         assert abs(math.remainder(thm - th, 2 * math.pi)) <= bound + 1e-12
 
 
+@pytest.mark.parametrize("quantum", [0.25, 0.05])
+def test_camera_quantum_sets_the_grid(quantum):
+    # centroids on a grid of `quantum` px: position within quantum/2 px, heading bound shrinks
+    cam = camera(centroid_quantum_px=quantum)
+    rng = np.random.default_rng(4)
+    half_x, half_y = 0.5 * quantum * 3.0 / 640, 0.5 * quantum * 2.4 / 480
+    bound = math.asin(2 * math.hypot(half_x, half_y) / 0.05)
+    worst = 0.0
+    for _ in range(500):
+        x, y, th = rng.uniform(0.2, 2.8), rng.uniform(0.2, 2.2), rng.uniform(-math.pi, math.pi)
+        xm, ym, thm = cam.measure(x, y, th)
+        assert abs(xm - x) <= half_x + 1e-12 and abs(ym - y) <= half_y + 1e-12
+        worst = max(worst, abs(math.remainder(thm - th, 2 * math.pi)))
+    assert worst <= bound + 1e-12
+    assert worst > 0.2 * bound          # the grid is really there (not exact)
+
+
 def test_camera_noise_is_seeded_and_unbiased():
     a = [camera(0.5, seed=7).measure(1.234, 1.1, 0.3) for _ in range(3)]
     b = [camera(0.5, seed=7).measure(1.234, 1.1, 0.3) for _ in range(3)]

@@ -92,11 +92,12 @@ class OverheadCamera:
     -----
     The pixel model: world (x, y) maps to image (u, v) = (x * width / W,
     (H - y) * height / H) with v downward.  A centroid is reported as the centre
-    of the pixel that contains its noisy position, ``floor(u) + 0.5``; so position
-    is quantised to 3.0 m / 640 = 4.7 mm and the heading, taken from two centroids
-    ``green_offset`` (10.7 px by default) apart, to several degrees.  This is the
-    coarse end of what a blob detector does (a centroid averaged over a disc's
-    pixels is finer); it is the quantisation the brief names, kept on purpose.
+    of the grid cell of step q = ``camera.centroid_quantum_px`` that contains its
+    noisy position, ``(floor(u / q) + 0.5) q``.  With the default q = 1 px (the
+    quantisation the brief names, kept on purpose) position is quantised to
+    3.0 m / 640 = 4.7 mm and the heading, taken from two centroids ``green_offset``
+    (10.7 px by default) apart, to several degrees: the coarse end of what a blob
+    detector does (a centroid averaged over a disc's pixels is finer).
     """
 
     def __init__(self, camera: CameraSettings, arena: Arena, markings: Markings,
@@ -110,6 +111,7 @@ class OverheadCamera:
         self.height_m = arena.height
         self.offset = markings.green_offset
         self.noise = camera.centroid_noise_px
+        self.quantum = camera.centroid_quantum_px
         self.period = period
         self.dt = dt
         self.latency_steps = int(round(camera.latency / dt))
@@ -133,10 +135,11 @@ class OverheadCamera:
         gx = x + self.offset * math.cos(theta)
         gy = y + self.offset * math.sin(theta)
         n = self._rng.normal(0.0, self.noise, 4) if self.noise > 0.0 else (0.0, 0.0, 0.0, 0.0)
-        ur = math.floor(x * self.sx + n[0]) + 0.5
-        vr = math.floor((self.height_m - y) * self.sy + n[1]) + 0.5
-        ug = math.floor(gx * self.sx + n[2]) + 0.5
-        vg = math.floor((self.height_m - gy) * self.sy + n[3]) + 0.5
+        q = self.quantum
+        ur = (math.floor((x * self.sx + n[0]) / q) + 0.5) * q
+        vr = (math.floor(((self.height_m - y) * self.sy + n[1]) / q) + 0.5) * q
+        ug = (math.floor((gx * self.sx + n[2]) / q) + 0.5) * q
+        vg = (math.floor(((self.height_m - gy) * self.sy + n[3]) / q) + 0.5) * q
         xm = ur / self.sx
         ym = self.height_m - vr / self.sy
         heading = math.atan2(-(vg - vr) / self.sy, (ug - ur) / self.sx)
