@@ -28,9 +28,17 @@ def build(ctx: ReportContext) -> Section:
                                           "final distance to goal (m)"], rows)
         figures["fig16" + suffix] = res.plot()
         fk, ak = d["fixed_k"]["mean_distance"], d["adaptive_k"]["mean_distance"]
+        fr, ar = d["fixed_k"]["first_return"], d["adaptive_k"]["first_return"]
         verdict = ("Adaptive k keeps the robot closer to the path than fixed k, as in the paper."
                    if ak < fk else "**Our result disagrees with the paper:** adaptive k does not "
                    "keep the robot closer to the path than fixed k here.")
+        if fr is not None and ar is not None:
+            verdict += (f"  It returns to the path {'sooner' if ar < fr else 'later'} "
+                        f"({ar:.3g} s against {fr:.3g} s)"
+                        + (", as the paper describes." if ar < fr else "."))
+        if d["fixed_k"]["final_distance"] < 0.02:
+            verdict += ("  Fixed k does not keep the paper's constant 0.04 m offset: it ends "
+                        f"{d['fixed_k']['final_distance']:.3g} m from the path.")
         head = (DIAGNOSTIC_NOTE + "  " if suffix
                 else DEFAULTS_NOTE if len(variants(cfg)) > 1 else "")
         parts.append(head + verdict)
