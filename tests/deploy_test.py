@@ -126,17 +126,12 @@ def test_deploy_imports_nothing_heavy():
     assert out.stdout.strip() == "[]", out.stderr
 
 
-def _deploy_against_virtual_robot(tmp_path, *extra: str, timeout: float,
-                                  config: Path = ROBOT_TOML) -> tuple:
+def _deploy_against_virtual_robot(tmp_path, *extra: str, timeout: float) -> tuple:
     log = tmp_path / "truth.csv"
     proc, path, url = start_virtual_robot("--log", str(log), "--duration", str(timeout + 30))
     try:
-        deploy = subprocess.Popen([sys.executable, "-m", "wmr_design.cli", "deploy", "--config",
-                                   str(config), "--port", path, "--camera", url,
-                                   "--goal", "2.7,2.1", "--runs", str(tmp_path / "runs"), *extra],
-                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        deploy, run_dir = _start_deploy(tmp_path, path, url, *extra)
         try:
-            first = read_line(deploy, 60.0)
             rc = deploy.wait(timeout)
         finally:
             if deploy.poll() is None:
@@ -144,8 +139,6 @@ def _deploy_against_virtual_robot(tmp_path, *extra: str, timeout: float,
                 deploy.wait(10)
     finally:
         stop(proc)
-    assert first.startswith("run folder: "), first
-    run_dir = Path(first.split(": ", 1)[1])
     summary = json.loads((run_dir / "summary.json").read_text())
     truth = np.genfromtxt(log, delimiter=",", names=True)
     return rc, run_dir, summary, truth
@@ -186,8 +179,7 @@ def test_deploy_reaches_the_goal_of_the_default_scenario(tmp_path):
 
     The robot file is hardware/robot.toml as shipped.
     """
-    rc, run_dir, summary, truth = _deploy_against_virtual_robot(tmp_path, timeout=150.0,
-                                                                config=ROBOT_TOML)
+    rc, run_dir, summary, truth = _deploy_against_virtual_robot(tmp_path, timeout=150.0)
     scenario = default_scenario()
     assert rc == 0, summary["reason"]
     assert summary["reached_goal"]
