@@ -18,6 +18,7 @@ import pytest
 from virtual_support import read_line, start_virtual_robot, stop
 from wmr_design.config import Config, default_scenario
 from wmr_design.deploy.budget import BudgetError, check_budget
+from import_check import loaded_after
 
 ROBOT_TOML = Path(__file__).resolve().parents[1] / "hardware" / "robot.toml"
 
@@ -119,11 +120,9 @@ def test_budget_measures_hlc_and_vision_against_their_periods():
 
 
 def test_deploy_imports_nothing_heavy():
-    code = ("import sys, wmr_design.deploy.loop, wmr_design.deploy.commands; "
-            "print(sorted(m for m in ('casadi', 'control', 'scipy', 'matplotlib') "
-            "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.stdout.strip() == "[]", out.stderr
+    # cv2 is allowed: deploy runs the vision pipeline
+    assert loaded_after("import wmr_design.deploy.loop, wmr_design.deploy.commands",
+                        ("casadi", "control", "scipy", "matplotlib")) == []
 
 
 def _deploy_against_virtual_robot(tmp_path, *extra: str, timeout: float) -> tuple:

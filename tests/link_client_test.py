@@ -15,6 +15,7 @@ from wmr_design.link import protocol as P
 from wmr_design.link.client import RobotClient, gains_message
 from wmr_design.link.faults import FaultRates, FaultyTransport
 from wmr_design.link.transport import LinkError, SerialTransport
+from import_check import loaded_after
 
 
 class FakeMcu:
@@ -219,13 +220,7 @@ def test_faulty_transport_delays_without_reordering():
 
 
 def test_link_imports_nothing_heavy():
-    import subprocess
-    import sys
-    code = ("import sys, wmr_design.link, wmr_design.link.faults; "
-            "print(sorted(m for m in ('casadi', 'control', 'scipy', 'matplotlib', 'cv2') "
-            "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.stdout.strip() == "[]", out.stderr
+    assert loaded_after("import wmr_design.link, wmr_design.link.faults") == []
 
 
 def test_socket_url_reaches_a_tcp_peer():

@@ -1,11 +1,8 @@
 """Controller files (TOML) and the import hygiene of wmr_design.runtime."""
 
-import json
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from import_check import loaded_after
 
 from wmr_design.config import Config
 from wmr_design.runtime import (AFTPD, PSOPD, ControllerFileError, FixedPD, LowLevelController,
@@ -81,7 +78,6 @@ def test_runtime_imports_nothing_heavy(tmp_path):
     control, scipy, matplotlib, cv2 in sys.modules."""
     save_controller(AFTPD.from_config(CFG), tmp_path / "aft.toml")
     code = f"""
-import json, sys
 import wmr_design.runtime as rt
 from wmr_design.config import Config
 cfg = Config()
@@ -90,11 +86,8 @@ for ctl in (rt.load_controller({str(tmp_path / 'aft.toml')!r}), rt.FixedPD.from_
             rt.PSOPD.from_config(cfg, online=True)):
     ctl.step((0.01, 0.02, 0.1), ref)
 rt.LowLevelController.from_config(cfg).step(0.1, 0.1, 0.0, 0.0)
-heavy = ("casadi", "control", "scipy", "matplotlib", "cv2")
-print(json.dumps([m for m in heavy if m in sys.modules]))
 """
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == []
+    assert loaded_after(code) == []
 
 
 def test_speed_corrected_file_round_trip(tmp_path):

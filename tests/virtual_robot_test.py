@@ -18,6 +18,7 @@ from wmr_design.config import Config, default_scenario
 from wmr_design.link import protocol as P
 from wmr_design.link.client import RobotClient, gains_message
 from wmr_design.link.transport import SerialTransport
+from import_check import loaded_after
 
 CFG = Config()
 
@@ -246,6 +247,4 @@ def test_sigkill_of_the_host_stops_the_wheels_within_the_watchdog_time():
 
 
 def test_virtual_package_is_not_imported_by_link():
-    code = "import sys, wmr_design.link; print('wmr_design.virtual' in sys.modules)"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
-    assert out.stdout.strip() == "False"
+    assert loaded_after("import wmr_design.link", ("wmr_design.virtual",)) == []

@@ -2,11 +2,10 @@
 
 import json
 import math
-import subprocess
-import sys
 
 import cv2
 import pytest
+from import_check import loaded_after
 
 from wmr_design.cli import main
 from wmr_design.config import default_scenario, default_scenario_path
@@ -97,7 +96,7 @@ def test_bad_point_syntax_is_an_argparse_error(capsys):
 
 
 def test_vision_and_planning_import_no_scipy_casadi_control_matplotlib():
-    code = ("import sys, wmr_design.vision.calibration, wmr_design.vision.render, "
+    code = ("import wmr_design.vision.calibration, wmr_design.vision.render, "
             "wmr_design.vision.detect, wmr_design.vision.commands, wmr_design.planning.obstacles, "
             "wmr_design.planning.visibility, wmr_design.planning.astar, "
             "wmr_design.planning.trajectory, wmr_design.planning.commands\n"
@@ -108,7 +107,5 @@ def test_vision_and_planning_import_no_scipy_casadi_control_matplotlib():
             "from wmr_design.vision.detect import detect_scene\n"
             "cfg, sc = Config(), default_scenario()\n"
             "detect_scene(render_scene(sc, (0.3, 0.3, 0.0), cfg), cfg, sc)\n"
-            "build_trajectory(plan_path(sc).path, cfg)\n"
-            "print([m for m in ('scipy', 'casadi', 'control', 'matplotlib') if m in sys.modules])")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+            "build_trajectory(plan_path(sc).path, cfg)")
+    assert loaded_after(code, ("scipy", "casadi", "control", "matplotlib")) == []
