@@ -133,8 +133,8 @@ def test_the_batch_refuses_what_it_cannot_model(l_traj):
 
 @pytest.mark.parametrize("hlc_every,use_offset", [(1, False), (2, True)])
 def test_the_numpy_batch_and_the_compiled_batch_agree(l_traj, hlc_every, use_offset):
-    """Every sample on numpy arrays (compile_batch=False) or the regular ones as the compiled
-    trace of loop_core: the same runs (both are the scalar loop's, see above)."""
+    """Every sample on numpy arrays (compiled=False) or the regular ones as the compiled
+    segments of the trace (sim.traced): the same runs (both are the scalar loop's, see above)."""
     cfg, _ = _config(1.0, (3.0, 2.4), hlc_every, use_offset, "pwm", "nearest", True, 0.3)
     gains = _gains(np.random.default_rng(5))
 
@@ -143,7 +143,7 @@ def test_the_numpy_batch_and_the_compiled_batch_agree(l_traj, hlc_every, use_off
         llc = make_llc(cfg, batch=N)
         rec = run_loop(cfg, (0.5, 0.56, 0.1), 900, hlc=swarm, llc=llc,
                        reference=ReferenceSelector.from_config(l_traj, cfg, batch=N), seed=3,
-                       batch=N, compile_batch=compiled)
+                       batch=N, compiled=compiled)
         return rec, swarm.last.to_dict(), llc.last.to_dict(), llc.pi_left.saturated
 
     (a, hlc_a, llc_a, sat_a), (b, hlc_b, llc_b, sat_b) = run(True), run(False)

@@ -65,24 +65,34 @@ def write_c(fn: ca.Function, directory: str | Path, basename: str | None = None)
     return directory / f"{basename}.c"
 
 
-def shared_library(fn: ca.Function) -> Path | None:
-    """Compile ``fn`` to a cached shared library; ``None`` if no compiler works.
+def shared_library(fn: ca.Function | list[ca.Function], extra_source: str = "",
+                   name: str | None = None) -> Path | None:
+    """Compile ``fn`` (one Function or several, in one library) to a cached shared library;
+    ``None`` if no compiler works.
 
-    The C code is generated in a temporary directory; the library is built
-    under a temporary name in the cache and renamed into place (atomic), so
-    concurrent processes never load a half-written file.
+    ``extra_source`` is C appended to the generated code (it may call the generated
+    functions); ``name`` names the library (default: the first function's).  The C code
+    is generated in a temporary directory; the library is built under a temporary name in
+    the cache and renamed into place (atomic), so concurrent processes never load a
+    half-written file.
     """
     cc = _compiler()
     if cc is None:
         return None
+    fns = fn if isinstance(fn, list) else [fn]
+    name = name or fns[0].name()
     with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{fn.name()}.c", {"with_header": False})
-        gen.add(fn)
+        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+        for f in fns:
+            gen.add(f)
         gen.generate(tmp + os.sep)
-        source = Path(tmp) / f"{fn.name()}.c"
+        source = Path(tmp) / f"{name}.c"
+        if extra_source:
+            with open(source, "a", encoding="utf-8") as out:
+                out.write(extra_source)
         digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
         target_dir = cache_dir()
-        target = target_dir / f"{fn.name()}_{digest}.so"
+        target = target_dir / f"{name}_{digest}.so"
         if target.exists():
             return target
         target_dir.mkdir(parents=True, exist_ok=True)
@@ -90,9 +100,9 @@ def shared_library(fn: ca.Function) -> Path | None:
         os.close(fd)
         try:
             proc = subprocess.run([cc, "-O2", "-fPIC", "-shared", str(source), "-o", partial],
-                                  capture_output=True, text=True, timeout=120, check=False)
+                                  capture_output=True, text=True, timeout=600, check=False)
             if proc.returncode != 0:
-                warnings.warn(f"compiling {fn.name()} with {cc} failed: "
+                warnings.warn(f"compiling {name} with {cc} failed: "
                               f"{proc.stderr.strip()[:500]}",
                               RuntimeWarning, stacklevel=3)
                 return None

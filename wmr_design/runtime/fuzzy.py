@@ -125,6 +125,26 @@ def _cell(e: float, de: float) -> tuple[int, float, float, float, float]:
     return i * 5 + j, w00 * inv, w01 * inv, w10 * inv, w11 * inv
 
 
+def cell_ops(e: Any, de: Any, xp: Ops) -> tuple[Any, Any, Any, Any, Any]:
+    """:func:`_cell` in the arithmetic of ``xp`` (:mod:`~wmr_design.runtime.ops`): the flat
+    index of the block's top-left cell (a float holding an integer) and the four
+    normalised strengths, the same numbers bit for bit."""
+    x = (xp.clip(e, -1.0, 1.0) + 1.0) * 2.0
+    y = (xp.clip(de, -1.0, 1.0) + 1.0) * 2.0
+    i = xp.minimum(xp.floor(x), 3.0)         # int(x) of _cell: x >= 0
+    j = xp.minimum(xp.floor(y), 3.0)
+    a = x - i
+    b = y - j
+    a0 = 1.0 - a
+    b0 = 1.0 - b
+    w00 = xp.minimum(a0, b0)
+    w01 = xp.minimum(a0, b)
+    w10 = xp.minimum(a, b0)
+    w11 = xp.minimum(a, b)
+    inv = 1.0 / (w00 + w01 + w10 + w11)
+    return i * 5.0 + j, w00 * inv, w01 * inv, w10 * inv, w11 * inv
+
+
 class FuzzyGainTuner:
     """Two-input zero-order Sugeno tuner with a 5 x 5 rule table (Tables 2-4, eq 11-14).
 
@@ -147,7 +167,8 @@ class FuzzyGainTuner:
         If the table is not 5 x 5 of "S"/"M"/"B" or the centres are not 3 finite numbers.
     """
 
-    __slots__ = ("rules", "centers", "_idx", "_idx_array", "_cells_key", "_cells")
+    __slots__ = ("rules", "centers", "_idx", "_idx_array", "_consequents", "_cells_key",
+                 "_cells")
 
     def __init__(self, rules: Any, centers: Any = (0.0, 0.5, 1.0)) -> None:
         rows = [tuple(r) for r in rules]
@@ -166,6 +187,9 @@ class FuzzyGainTuner:
         self.centers = centers
         self._idx = tuple(_OUT_INDEX[cell] for row in rows for cell in row)
         self._idx_array = np.array(self._idx, dtype=np.intp)
+        # the consequent (0, 1, 2 = S, M, B) of cells base, base + 1, base + 5, base + 6
+        idx = np.array(self._idx, dtype=float)
+        self._consequents = tuple(idx[offset:] for offset in (0, 1, 5, 6))
         self._cells_key: tuple[float, ...] | None = None
         self._cells = np.empty(0)
 
@@ -198,24 +222,21 @@ class FuzzyGainTuner:
 
     def evaluate_ops(self, e: Any, de: Any, xp: Ops) -> Any:
         """:meth:`evaluate` in the arithmetic of ``xp`` (:mod:`~wmr_design.runtime.ops`)."""
-        x = (xp.clip(e, -1.0, 1.0) + 1.0) * 2.0
-        y = (xp.clip(de, -1.0, 1.0) + 1.0) * 2.0
-        i = xp.minimum(xp.floor(x), 3.0)         # int(x) of _cell: x >= 0
-        j = xp.minimum(xp.floor(y), 3.0)
-        a = x - i
-        b = y - j
-        a0 = 1.0 - a
-        b0 = 1.0 - b
-        c = self._cell_centers()
-        base = i * 5.0 + j
-        w00 = xp.minimum(a0, b0)
-        w01 = xp.minimum(a0, b)
-        w10 = xp.minimum(a, b0)
-        w11 = xp.minimum(a, b)
-        inv = 1.0 / (w00 + w01 + w10 + w11)     # as evaluate(): normalised strengths first,
-        take = xp.take                          # so both agree bit for bit
-        return ((w00 * inv) * take(c, base) + (w01 * inv) * take(c, base + 1.0)
-                + (w10 * inv) * take(c, base + 5.0) + (w11 * inv) * take(c, base + 6.0))
+        base, w00, w01, w10, w11 = cell_ops(e, de, xp)
+        c = self._cell_centers()                # normalised strengths first, as evaluate():
+        take = xp.take                          # both agree bit for bit
+        return (w00 * take(c, base) + w01 * take(c[1:], base) + w10 * take(c[5:], base)
+                + w11 * take(c[6:], base))
+
+    def deltas_ops(self, base: Any, w00: Any, w01: Any, w10: Any, w11: Any,
+                   xp: Ops) -> list[Any]:
+        """:meth:`_deltas` in the arithmetic of ``xp``, from a block of :func:`cell_ops`:
+        each set's delta sums the strengths of the four cells whose consequent it is (a
+        cell of another set adds an exact 0, so both agree bit for bit)."""
+        take = xp.take
+        s00, s01, s10, s11 = (take(table, base) for table in self._consequents)
+        return [w00 * (s00 == s) + w01 * (s01 == s) + w10 * (s10 == s) + w11 * (s11 == s)
+                for s in (0.0, 1.0, 2.0)]
 
     def _cell_centers(self) -> np.ndarray:
         """The centre of each cell's consequent (25,), rebuilt when the centres changed."""

@@ -18,8 +18,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from .fuzzy import KD_RULES, KP_RULES, FuzzyGainTuner, _cell
+from .fuzzy import KD_RULES, KP_RULES, FuzzyGainTuner, _cell, cell_ops
 from .least_squares import CenterAdapter
+from .ops import SCALAR
 from .pd import PD, ControllerError
 
 __all__ = ["FuzzyTunedPD"]
@@ -58,7 +59,7 @@ class FuzzyTunedPD:
     __slots__ = ("pd", "kp_table", "kd_table", "error_scale", "rate_scale", "gain_low",
                  "gain_high", "least_squares", "tuner_p", "tuner_d", "adapter_p", "adapter_d",
                  "kp", "kd", "u_p", "u_d", "_inv_es", "_inv_rs", "_inv_tau", "_alpha",
-                 "_centers0")
+                 "_centers0", "ops")
 
     def __init__(self, kp_table: float, kd_table: float, dt: float, *, error_scale: float,
                  rate_scale: float, gain_low: float = 0.5, gain_high: float = 1.5,
@@ -71,6 +72,7 @@ class FuzzyTunedPD:
             raise ControllerError(f"gain_low, gain_high: expected 0 <= gain_low <= gain_high, "
                                   f"got {gain_low!r}, {gain_high!r}")
         self.pd = PD(kp_table, kd_table, dt, angular=angular)
+        self.ops = SCALAR
         self.kp_table = self.pd.kp
         self.kd_table = self.pd.kd
         self.error_scale = float(error_scale)
@@ -106,15 +108,27 @@ class FuzzyTunedPD:
         self.kd = self.kd_table * (self.gain_low + (self.gain_high - self.gain_low) * 0.5)
 
     def step(self, e: float) -> float:
-        """One sample: tune the gains, return u(n) of eq 6, adapt the centres."""
+        """One sample: tune the gains, return u(n) of eq 6, adapt the centres.
+
+        In the arithmetic of :attr:`ops` (:mod:`~wmr_design.runtime.ops`): the robot PC's
+        floats take the integer cell index of :func:`~.fuzzy._cell`, the compiled
+        simulation (:mod:`wmr_design.sim.traced`) its float form :func:`~.fuzzy.cell_ops`;
+        both give the same numbers bit for bit.
+        """
+        xp = self.ops
         pd = self.pd
         de: float = pd.rate(e)
         en = e * self._inv_es
-        base, w00, w01, w10, w11 = _cell(en, de * self._inv_rs)
         tp = self.tuner_p
         td = self.tuner_d
-        dp = tp._deltas(base, w00, w01, w10, w11)
-        dd = td._deltas(base, w00, w01, w10, w11)
+        if xp is SCALAR:
+            base, w00, w01, w10, w11 = _cell(en, de * self._inv_rs)
+            dp = tp._deltas(base, w00, w01, w10, w11)
+            dd = td._deltas(base, w00, w01, w10, w11)
+        else:
+            fb, w00, w01, w10, w11 = cell_ops(en, de * self._inv_rs, xp)
+            dp = tp.deltas_ops(fb, w00, w01, w10, w11, xp)
+            dd = td.deltas_ops(fb, w00, w01, w10, w11, xp)
         cp = tp.centers
         cd = td.centers
         up = dp[0] * cp[0] + dp[1] * cp[1] + dp[2] * cp[2]
@@ -132,9 +146,8 @@ class FuzzyTunedPD:
         self.u_p = up
         self.u_d = ud
         if self.adapter_p is not None and self.adapter_d is not None:
-            es = 1.0 if en > 1.0 else (-1.0 if en < -1.0 else en)
-            m = (de + e * self._inv_tau) * self._inv_rs
-            m = 1.0 if m > 1.0 else (-1.0 if m < -1.0 else m)
-            self.adapter_p.update(dp[0], dp[1], dp[2], up, es, m)
-            self.adapter_d.update(dd[0], dd[1], dd[2], ud, es, m)
+            es = xp.clip(en, -1.0, 1.0)
+            m = xp.clip((de + e * self._inv_tau) * self._inv_rs, -1.0, 1.0)
+            self.adapter_p.update(dp[0], dp[1], dp[2], up, es, m, xp)
+            self.adapter_d.update(dd[0], dd[1], dd[2], ud, es, m, xp)
         return u

@@ -66,6 +66,7 @@ import math
 
 import numpy as np
 
+from .ops import SCALAR, Ops
 from .pd import ControllerError
 
 __all__ = ["LeastSquaresError", "batch_least_squares", "RecursiveLeastSquares",
@@ -214,7 +215,9 @@ class RecursiveLeastSquares:
         """
         return self._update3(float(phi[0]), float(phi[1]), float(phi[2]), float(y))
 
-    def _update3(self, d0: float, d1: float, d2: float, y: float) -> float:
+    def _update3(self, d0: float, d1: float, d2: float, y: float, xp: Ops = SCALAR) -> float:
+        """:meth:`update` on the three regressor entries, in the arithmetic of ``xp``
+        (:mod:`~wmr_design.runtime.ops`; floats by default)."""
         p = self._p
         p00, p01, p02, p11, p12, p22 = p
         th: list[float] = self.theta
@@ -237,12 +240,15 @@ class RecursiveLeastSquares:
             p12 = (p12 - g1 * g2 * inv) * il
             p22 = (p22 - g2 * g2 * inv) * il
             cap = self.max_variance
-            if p00 > cap or p11 > cap or p22 > cap:
+            over0, over1, over2 = p00 > cap, p11 > cap, p22 > cap
+            if xp.any(over0 | over1 | over2):
                 # congruence D P D with D = diag(min(1, sqrt(cap / p_ii))): P stays
                 # positive definite, every variance <= cap, excited directions untouched
-                s0 = math.sqrt(cap / p00) if p00 > cap else 1.0
-                s1 = math.sqrt(cap / p11) if p11 > cap else 1.0
-                s2 = math.sqrt(cap / p22) if p22 > cap else 1.0
+                # (a factor of exactly 1 leaves an entry bit for bit)
+                where, sqrt = xp.where, xp.sqrt
+                s0 = where(over0, sqrt(cap / p00), 1.0)
+                s1 = where(over1, sqrt(cap / p11), 1.0)
+                s2 = where(over2, sqrt(cap / p22), 1.0)
                 p00 *= s0 * s0
                 p01 *= s0 * s1
                 p02 *= s0 * s2
@@ -348,26 +354,24 @@ class CenterAdapter:
         project_centers(self.rls.theta, self.low, self.high, self.tuner.centers)
 
     def update(self, d0: float, d1: float, d2: float, u: float, e_norm: float,
-               mismatch: float) -> None:
-        """One adaptation step with deltas (d0, d1, d2) and the current output ``u``.
+               mismatch: float, xp: Ops = SCALAR) -> None:
+        """One adaptation step with deltas (d0, d1, d2) and the current output ``u``, in
+        the arithmetic of ``xp`` (:mod:`~wmr_design.runtime.ops`; floats by default).
 
         The target is :func:`reference_target` and the centres
         :func:`project_centers` of the new estimate, both inlined here (hot path).
         """
         lo = self.low
         hi = self.high
-        t = u + self.sign * self.gain * mismatch * e_norm
-        t = hi if t > hi else (lo if t < lo else t)
+        clip = xp.clip
+        t = clip(u + self.sign * self.gain * mismatch * e_norm, lo, hi)
         rls = self.rls
-        rls._update3(d0, d1, d2, t)
+        rls._update3(d0, d1, d2, t, xp)
         th = rls.theta                       # project_centers, inlined (hot path)
         c = self.tuner.centers
-        a = th[0]
-        a = hi if a > hi else (lo if a < lo else a)
-        b = th[1]
-        b = hi if b > hi else (a if b < a else b)
-        d = th[2]
-        d = hi if d > hi else (b if d < b else d)
+        a = clip(th[0], lo, hi)
+        b = clip(th[1], a, hi)               # a <= hi: as min(max(b, a), hi)
+        d = clip(th[2], b, hi)
         c[0] = a
         c[1] = b
         c[2] = d

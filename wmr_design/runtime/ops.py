@@ -89,7 +89,7 @@ class Ops:
     ----------
     name : str
         ``"scalar"`` or ``"array"``.
-    cos, sin, atan2, floor : callable
+    cos, sin, atan2, floor, sqrt : callable
     where : callable
         ``where(cond, a, b)``: a where cond holds, else b (both already computed).
     clip : callable
@@ -110,14 +110,14 @@ class Ops:
         ``take(table, index)``: the entry of a 1-D numpy table at an integer-valued index.
     """
 
-    __slots__ = ("name", "cos", "sin", "atan2", "floor", "where", "clip", "maximum", "minimum",
-                 "wrap", "wrap_fast", "rint", "asfloat", "any", "take")
+    __slots__ = ("name", "cos", "sin", "atan2", "floor", "sqrt", "where", "clip", "maximum",
+                 "minimum", "wrap", "wrap_fast", "rint", "asfloat", "any", "take")
 
-    def __init__(self, name: str, *, cos: _Fn, sin: _Fn, atan2: _Fn, floor: _Fn, where: _Fn,
-                 clip: _Fn, maximum: _Fn, minimum: _Fn, wrap: _Fn, wrap_fast: _Fn, rint: _Fn,
-                 asfloat: _Fn, any: _Fn, take: _Fn) -> None:
+    def __init__(self, name: str, *, cos: _Fn, sin: _Fn, atan2: _Fn, floor: _Fn, sqrt: _Fn,
+                 where: _Fn, clip: _Fn, maximum: _Fn, minimum: _Fn, wrap: _Fn, wrap_fast: _Fn,
+                 rint: _Fn, asfloat: _Fn, any: _Fn, take: _Fn) -> None:
         self.name = name
-        self.cos, self.sin, self.atan2, self.floor = cos, sin, atan2, floor
+        self.cos, self.sin, self.atan2, self.floor, self.sqrt = cos, sin, atan2, floor, sqrt
         self.where, self.clip, self.maximum, self.minimum = where, clip, maximum, minimum
         self.wrap, self.wrap_fast, self.rint, self.asfloat, self.any = (wrap, wrap_fast, rint,
                                                                         asfloat, any)
@@ -128,11 +128,11 @@ class Ops:
 
 
 SCALAR = Ops("scalar", cos=math.cos, sin=math.sin, atan2=math.atan2, floor=math.floor,
-             where=_s_where, clip=_s_clip, maximum=max, minimum=min, wrap=_s_wrap,
+             sqrt=math.sqrt, where=_s_where, clip=_s_clip, maximum=max, minimum=min, wrap=_s_wrap,
              wrap_fast=_s_wrap_fast, rint=round, asfloat=float, any=bool,
              take=lambda table, i: table[int(i)])
-ARRAY = Ops("array", cos=np.cos, sin=np.sin, atan2=np.arctan2, floor=np.floor, where=np.where,
-            clip=_a_clip, maximum=np.maximum, minimum=np.minimum, wrap=_a_wrap,
+ARRAY = Ops("array", cos=np.cos, sin=np.sin, atan2=np.arctan2, floor=np.floor, sqrt=np.sqrt,
+            where=np.where, clip=_a_clip, maximum=np.maximum, minimum=np.minimum, wrap=_a_wrap,
             wrap_fast=_a_wrap_fast, rint=np.rint, asfloat=_a_asfloat, any=_a_any,
             take=lambda table, i: table[i.astype(np.intp)])
 

@@ -76,7 +76,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..config import Geometry
-from .ops import ARRAY
+from .ops import ARRAY, Ops
 from .tracking import wrap_angle
 
 __all__ = ["Reference", "ReferenceSelector", "TrajectoryError"]
@@ -329,6 +329,64 @@ class ReferenceSelector:
         self.finished = i == n - 1
         return Reference(a["x"][i], a["y"][i], a["theta"][i], a["v_near"][i],
                          a["omega_near"][i], i)
+
+    #: Columns of :meth:`window_table`.
+    WINDOW_COLUMNS = ("x", "y", "heading", "theta_u", "theta", "v", "omega", "last", "pad")
+
+    def window_table(self) -> np.ndarray:
+        """The way-points as rows for :meth:`select_rows`, shape (n + window - 1, 9).
+
+        Columns :attr:`WINDOW_COLUMNS`: position, L times the unwrapped heading (the
+        pose-space coordinate searched), the unwrapped and the plain heading, "nearest"
+        mode's v_D and omega_D, 1.0 on the last way-point, and ``window - 1`` rows of
+        padding (``pad`` = 1.0) at the end, so ``window`` rows start at every index (the
+        compiled loop, :mod:`wmr_design.sim.traced`, hands them to :meth:`select_rows`).
+        """
+        n, w = self._n, self.window
+        table = np.zeros((n + w - 1, len(self.WINDOW_COLUMNS)))
+        table[:n, 0], table[:n, 1], table[:n, 2] = self._pts
+        table[:n, 3] = self._theta_u
+        table[:n, 4] = self._theta
+        table[:n, 5] = self._v_near
+        table[:n, 6] = self._omega_near
+        table[n - 1, 7] = 1.0
+        table[n:, 8] = 1.0
+        table[n:, :4] = table[n - 1, :4]          # finite, never chosen
+        return table
+
+    def select_rows(self, rows: Any, index: Any, pose: Any, xp: Ops) -> tuple[Any, Any, Any]:
+        """"nearest" :meth:`select` on the ``window`` rows of :meth:`window_table` from
+        way-point ``index`` on, in the arithmetic of ``xp`` (:mod:`~wmr_design.runtime.ops`):
+        the same distances, and ties to the farthest along; a padding row never wins.
+
+        Returns
+        -------
+        reference, index, finished
+            The reference (its ``index`` field -1), the new index (a float holding an
+            integer) and 1.0 if it is the last way-point, else 0.0.
+        """
+        px, py, pth = pose
+        th_i = rows[0][3]
+        q2 = self.heading_scale * (th_i + xp.wrap_fast(pth - th_i))
+        best = best_m = None
+        for m in range(len(rows) - 1, -1, -1):     # from the farthest: ties stay there
+            r = rows[m]
+            dx = r[0] - px
+            dy = r[1] - py
+            dt = r[2] - q2
+            d = xp.where(r[8] != 0.0, math.inf, dx * dx + dy * dy + dt * dt)
+            if best is None:
+                best, best_m = d, float(m)
+                continue
+            closer = d < best
+            best = xp.where(closer, d, best)
+            best_m = xp.where(closer, float(m), best_m)
+        picked = [rows[0][c] for c in (0, 1, 4, 5, 6, 7)]
+        for m in range(1, len(rows)):
+            hit = best_m == float(m)
+            picked = [xp.where(hit, rows[m][c], v) for c, v in zip((0, 1, 4, 5, 6, 7), picked)]
+        x, y, theta, v, omega, last = picked
+        return Reference(x, y, theta, v, omega, -1), index + best_m, last
 
     def _timed(self, t: float) -> Reference:
         ts = self._t

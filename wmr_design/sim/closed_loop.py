@@ -51,6 +51,7 @@ from .fixed_encoders import make_encoders
 from ..runtime.pose import PoseEstimator
 from .pixel_camera import PixelCamera
 from .sensors import OverheadCamera
+from .traced import RECORDED, CompiledLoop, traceable
 
 __all__ = ["LoopRecord", "run_loop", "simulate", "simulate_batch", "simulate_step",
            "path_vertices", "path_run", "make_llc", "check_batch", "SimulationError",
@@ -170,7 +171,7 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
              hlc: Any = None, reference: Any = None, command: tuple[float, float] = (0.0, 0.0),
              llc: Any = None, payload: bool = False, perturbation: np.ndarray | None = None,
              seed: int = 0, arena: Arena | None = None, plant: Plant | None = None,
-             batch: int | None = None, compile_batch: bool = True) -> LoopRecord:
+             batch: int | None = None, compiled: bool = True) -> LoopRecord:
     """Run the closed loop for ``n_steps`` samples of T_s (of n candidates with ``batch=n``).
 
     Parameters
@@ -206,9 +207,10 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
         Run n candidates at once (see the module docstring); ``hlc`` (and ``llc``, if
         given) made with the same ``batch``, ``reference`` a ``Reference`` or a
         selector made with it.
-    compile_batch : bool
-        With ``batch``: run the regular samples through the compiled trace of
-        :func:`loop_core` (:mod:`.traced`); False runs every sample on numpy arrays.
+    compiled : bool
+        Run the samples between camera events as compiled segments (:mod:`.traced`) when
+        the loop's objects allow it (:func:`.traced.traceable`); False runs every sample
+        on the runtime objects (floats, or numpy arrays for a batch).
 
     Returns
     -------
@@ -228,7 +230,6 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
             raise SimulationError(f"reference: a 'nearest' selector for a batch of {batch} "
                                   f"(ReferenceSelector.from_config(..., batch={batch})), got "
                                   f"batch={reference.batch!r}")
-    default_plant = plant is None
     plant = plant_for(config, payload, batch) if plant is None else plant
     if plant.batch != batch:
         raise SimulationError(f"plant: made for batch={plant.batch!r}, the loop runs "
@@ -267,18 +268,20 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     names = ("t", "x", "y", "theta", "x_hat", "y_hat", "theta_hat", "x_d", "y_d", "theta_d",
              "omega_l", "omega_r", "n_l", "n_r", "pwm_l", "pwm_r", "v", "omega", "k")
 
-    def series_buffer(fill: float) -> Any:
-        # a list of floats for one robot; rows of an array (one column per candidate)
-        return [fill] * n_steps if batch is None else np.full((n_steps, batch), fill)
+    def series_buffer(fill: float) -> np.ndarray:
+        # one row per sample (a column per candidate of a batch)
+        return np.full(n_steps if batch is None else (n_steps, batch), fill)
 
     rec = {name: series_buffer(0.0) for name in names}
-    r_t, r_x, r_y, r_th = rec["t"], rec["x"], rec["y"], rec["theta"]
+    rec["t"] = np.arange(n_steps) * dt if batch is None else np.repeat(
+        (np.arange(n_steps) * dt)[:, None], batch, axis=1)
+    r_x, r_y, r_th = rec["x"], rec["y"], rec["theta"]
     r_xh, r_yh, r_thh = rec["x_hat"], rec["y_hat"], rec["theta_hat"]
     r_xd, r_yd, r_thd = rec["x_d"], rec["y_d"], rec["theta_d"]
     r_wl, r_wr, r_nl, r_nr = rec["omega_l"], rec["omega_r"], rec["n_l"], rec["n_r"]
     r_pl, r_pr, r_v, r_w, r_k = rec["pwm_l"], rec["pwm_r"], rec["v"], rec["omega"], rec["k"]
     gain_names = ("kp_x", "kp_y", "kp_theta", "kd_x", "kd_y", "kd_theta")
-    gain_rec = [series_buffer(_NAN) for _ in gain_names] if hlc is not None else []
+    gain_rec: list[Any] = [series_buffer(_NAN) for _ in gain_names] if hlc is not None else []
     g_px, g_py, g_pt, g_dx, g_dy, g_dt = gain_rec or ([None] * 6)
 
     wl = wr = 0.0
@@ -287,13 +290,15 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     ref = fixed_ref if fixed_ref is not None else Reference(_NAN, _NAN, _NAN, 0.0, 0.0)
     k_fusion = _NAN
     core = loop_core(hlc, llc, plant, enc, est, enc_l, enc_r)
-    compiled = None
-    if (batch is not None and compile_batch and hlc is not None and default_plant
-            and len(x0) == 7 and (enc_l, enc_r) == (3, 4)):
-        from .traced import CompiledCore
-
-        compiled = CompiledCore.get(config, payload, batch, hlc, llc, enc, est, hlc_every > 1)
-    for k in range(n_steps):
+    segments = None
+    if compiled and hlc is not None and plant.compiled and traceable(hlc, llc, enc):
+        segments = CompiledLoop(config, hlc, llc, enc, est, reference, plant, batch,
+                                hlc_every > 1)
+        segments.prepare(n_steps, (np.arange(n_steps) % hlc_every == 0), pert)
+    capture_list = sorted(captures)
+    next_capture = 0
+    k = 0
+    while k < n_steps:
         if k in captures:
             meas = cam.measure(x, y, th)
             if meas is not None:              # a pixels camera drops a frame without a robot
@@ -302,24 +307,33 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
         while pending and pending[0][0] <= k:
             _, k_cap, meas = pending.popleft()
             est.correct(k_cap, meas)
+        if segments is not None and segments.ready(k):
+            # the samples up to the next camera event, in one compiled call
+            while next_capture < len(capture_list) and capture_list[next_capture] <= k:
+                next_capture += 1
+            k1 = n_steps
+            if next_capture < len(capture_list):
+                k1 = min(k1, capture_list[next_capture])
+            if pending:
+                k1 = min(k1, pending[0][0])
+            ref, (v_cmd, w_cmd, n_l, n_r, k_fusion), state = segments.run(
+                k, k1, ref, dt, (v_cmd, w_cmd, n_l, n_r, k_fusion), state)
+            x, y, th, wl, wr = state[0], state[1], state[2], state[3], state[4]
+            k = k1
+            continue
+        if segments is not None:
+            segments.flush()
         pose = (est.x, est.y, est.theta)
         active = hlc is not None and k % hlc_every == 0
         if active:
             if selector is not None:
                 ref = selector.select(pose, k * dt)
-        r_t[k] = k * dt
         r_x[k], r_y[k], r_th[k] = x, y, th
         r_xh[k], r_yh[k], r_thh[k] = pose
         r_xd[k], r_yd[k], r_thd[k] = ref.x, ref.y, ref.theta
         r_wl[k], r_wr[k], r_nl[k], r_nr[k] = wl, wr, n_l, n_r
-        if compiled is not None and compiled.ready(k):
-            v_cmd, w_cmd, w_app, pl, pr, state, n_l, n_r, k_fusion = compiled(
-                active, ref, pert[k], v_cmd, w_cmd, n_l, n_r, state, k_fusion)
-        else:
-            if compiled is not None:
-                compiled.flush()
-            v_cmd, w_cmd, w_app, pl, pr, state, n_l, n_r, k_fusion = core(
-                active, pose, ref, pert[k], v_cmd, w_cmd, n_l, n_r, state, k_fusion)
+        v_cmd, w_cmd, w_app, pl, pr, state, n_l, n_r, k_fusion = core(
+            active, pose, ref, pert[k], v_cmd, w_cmd, n_l, n_r, state, k_fusion)
         if active:
             last = hlc.last                       # HLCRecord: gains and k of this step
             kp, kd = last.kp, last.kd
@@ -327,11 +341,17 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
             g_dx[k], g_dy[k], g_dt[k] = kd[0], kd[1], kd[2]
         r_pl[k], r_pr[k], r_v[k], r_w[k], r_k[k] = pl, pr, v_cmd, w_app, k_fusion
         x, y, th, wl, wr = state[0], state[1], state[2], state[3], state[4]
-    if compiled is not None:
-        compiled.flush()
+        k += 1
+    if segments is not None:
+        segments.flush()
+        steps = segments.compiled_steps
+        series_of = {name: rec[name] for name in names} | dict(zip(gain_names, gain_rec))
+        for j, name in enumerate(RECORDED):
+            values = segments.records[:, steps, j]
+            series_of[name][steps] = values[0] if batch is None else values.T
     if not np.all(np.isfinite(state)):
         raise SimulationError("the simulated state became NaN or inf; check the gains and limits")
-    series = {name: np.ascontiguousarray(np.asarray(values).T) for name, values in rec.items()}
+    series = {name: np.ascontiguousarray(values.T) for name, values in rec.items()}
     if batch is not None:
         series["t"] = series["t"][0].copy()
     series["theta"] = np.unwrap(series["theta"], axis=-1)

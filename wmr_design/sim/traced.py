@@ -1,21 +1,38 @@
-"""The batched loop's regular sample, compiled: :func:`~.closed_loop.loop_core` traced.
+"""The closed loop's regular samples, compiled: a run of samples as one C call.
 
-``run_loop(..., batch=n)`` runs the runtime classes on numpy arrays of n candidates
-(:data:`~wmr_design.runtime.ops.ARRAY`); each numpy call costs about a microsecond
-whatever n, so a sample of the loop costs a few hundred of them.  The same code run
-once on CasADi symbols (the namespace :data:`SX` below, with the classes' state
-attributes set to symbols) gives one sample as an expression graph: the HLC, the LLC,
-the plant, the encoders and the odometry of one candidate, exactly the operations the
-numpy run does.  :class:`CompiledCore` maps it over the n candidates and compiles it
-(:class:`~wmr_design.models.compiled.FastStepper`, cached on disk), so a regular
-sample costs one C call: the state is gathered from the objects, stepped, and written
-back, and the objects stay the loop's state (camera resets, reference and records run
-as before).  The first sample (PD's e(-1) = e(0)) and the samples while the speed
-window fills run on numpy.  ``tests/sim_batch_test.py`` compares with the scalar loop.
+Between two camera events (a frame captured, a frame delivered to the pose estimate)
+every sample of :func:`~.closed_loop.run_loop` does the same thing: the reference
+("nearest" searches the trajectory from the pose estimate; "timed" and the step test's
+fixed reference are given), the high-level controller when it is due, the case C
+perturbation, the low-level controller, the plant, the encoders and the odometry.
+:class:`CompiledLoop` runs such a segment of samples in one call to machine code.
+
+Where the code comes from.  The sample is *traced*: :func:`~.closed_loop.loop_core`
+and :meth:`~wmr_design.runtime.reference.ReferenceSelector.select_rows` run once on
+CasADi symbols (the namespace :data:`SX` below, with the runtime objects' state
+attributes set to symbols), which gives one sample of one robot as an expression
+graph: exactly the operations the floats of the robot PC or the numpy arrays of a
+batch go through, each data-dependent choice an ``if_else``.  CasADi's code generator
+writes it as C, and a small driver in C (:data:`_DRIVER`) loops it over the samples of
+a segment and the robots of a batch (one lane each, the same code for any number of
+lanes); the library is compiled once and cached on disk (keyed by its source,
+:func:`~wmr_design.models.compiled.shared_library`).  The objects stay the loop's state:
+before a segment their state is gathered into one vector per robot, after it written
+back, so the camera events, the reference records and a sample run on Python (the
+first, while the speed window fills) see what they would have seen.
+
+What varies per robot is an input: the state, the gains (a swarm's candidates), the
+plant parameters (a Monte-Carlo run's drawn plant, case B's payload) and the
+perturbation; what the trace fixes is the structure and the constants of the
+controller, the LLC, the sensors and the model (:meth:`CompiledLoop.key`).
+``tests/sim_compiled_test.py`` compares compiled and Python runs on random
+configurations, ``tests/sim_batch_test.py`` batched and scalar runs.
 """
 
 from __future__ import annotations
 
+import ctypes
+import json
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -25,13 +42,13 @@ import casadi as ca
 import numpy as np
 
 from ..config import Config
-from ..models.compiled import FastStepper
-from ..runtime.hlc import HLCRecord
-from ..runtime.llc import LLCRecord
+from ..models.compiled import shared_library
+from ..runtime.hlc import AFTPD, HLCRecord, FixedPD
+from ..runtime.llc import LLCRecord, LowLevelController
 from ..runtime.ops import Ops
-from ..runtime.reference import Reference
+from ..runtime.reference import Reference, ReferenceSelector
 
-__all__ = ["SX", "CompiledCore"]
+__all__ = ["SX", "CompiledLoop", "RECORDED"]
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
@@ -54,40 +71,96 @@ def _sx_rint(x: Any) -> Any:
     return ca.if_else(ca.logic_and(tie, odd), r - 1.0, r)
 
 
-def _sx_take(table: np.ndarray, i: Any) -> Any:
-    return ca.conditional(i, [ca.SX(float(v)) for v in table], ca.SX(0.0))
+def _sx_take(table: Any, i: Any) -> Any:
+    """``table[i]``: a balanced tree of ``if_else`` on ``i`` (a range of equal entries is
+    one constant); the comparisons of the takes at one index are shared by ``ca.cse``."""
+    values = [float(v) for v in table]
+
+    def node(lo: int, hi: int) -> Any:
+        if all(v == values[lo] for v in values[lo:hi]):
+            return ca.SX(values[lo])
+        mid = (lo + hi) // 2
+        return ca.if_else(i < mid - 0.5, node(lo, mid), node(mid, hi))
+
+    return node(0, len(values))
 
 
 #: The runtime classes' arithmetic on CasADi SX symbols (a data-dependent choice is an
 #: ``if_else``; ``any`` is True, so the general branch of every test is traced).
-SX = Ops("casadi", cos=ca.cos, sin=ca.sin, atan2=ca.atan2, floor=ca.floor, where=ca.if_else,
-         clip=lambda x, lo, hi: ca.fmin(ca.fmax(x, lo), hi), maximum=ca.fmax, minimum=ca.fmin,
-         wrap=_sx_wrap, wrap_fast=_sx_wrap_fast, rint=_sx_rint, asfloat=lambda x: x,
-         any=lambda c: True, take=_sx_take)
+SX = Ops("casadi", cos=ca.cos, sin=ca.sin, atan2=ca.atan2, floor=ca.floor, sqrt=ca.sqrt,
+         where=ca.if_else, clip=lambda x, lo, hi: ca.fmin(ca.fmax(x, lo), hi),
+         maximum=ca.fmax, minimum=ca.fmin, wrap=_sx_wrap, wrap_fast=_sx_wrap_fast,
+         rint=_sx_rint, asfloat=lambda x: x, any=lambda c: True, take=_sx_take)
+
+#: The series a compiled sample records, in the order of ``run_loop``'s names (``t`` is
+#: the loop's), then the six gains (NaN on a sample without the HLC).
+RECORDED = ("x", "y", "theta", "x_hat", "y_hat", "theta_hat", "x_d", "y_d", "theta_d",
+            "omega_l", "omega_r", "n_l", "n_r", "pwm_l", "pwm_r", "v", "omega", "k",
+            "kp_x", "kp_y", "kp_theta", "kd_x", "kd_y", "kd_theta")
+
+#: Per-sample inputs: the case C perturbation and a given reference (x, y, theta, v, omega).
+_N_U = 6
+#: Locals carried from sample to sample: v_cmd, omega_cmd, N_l, N_r, the fusion weight.
+_N_LOCALS = 5
 
 
 @contextmanager
-def _logic_operators() -> Iterator[None]:
-    """``a | b`` and ``a & b`` on SX (the classes combine comparisons with them)."""
+def _tracing() -> Iterator[None]:
+    """SX as the runtime classes need it while they are traced: ``a | b`` and ``a & b``
+    (the classes combine comparisons with them), and no simplification on the fly, so the
+    graph holds the operations as written (CasADi would fold ``(x * a) * b`` into
+    ``x * (a b)`` and ``x * (1 / y)`` into ``x / y``, which round differently: the
+    compiled loop is then the Python loop bit for bit)."""
     ops = {"__or__": ca.logic_or, "__ror__": ca.logic_or, "__and__": ca.logic_and,
            "__rand__": ca.logic_and}
     for name, fn in ops.items():
         setattr(ca.SX, name, lambda a, b, fn=fn: fn(a, b))
+    simplify = ca.GlobalOptions.getSimplificationOnTheFly()
+    ca.GlobalOptions.setSimplificationOnTheFly(False)
     try:
         yield
     finally:
-        for name in ("__or__", "__ror__", "__and__", "__rand__"):
+        ca.GlobalOptions.setSimplificationOnTheFly(simplify)
+        for name in ops:
             delattr(ca.SX, name)
 
 
-def _slots(hlc: Any, llc: Any, enc: Any, est: Any) -> list[tuple[Any, Any]]:
-    """The state the core reads and writes: (object, attribute) or (list, index)."""
+def _pds(hlc: Any) -> list[Any]:
+    """The three PD loops of a fixed-gain or AFT-PD controller."""
+    if isinstance(hlc, AFTPD):
+        return [loop.pd for loop in (hlc.loop_x, hlc.loop_y, hlc.loop_theta)]
+    return [hlc.pd_x, hlc.pd_y, hlc.pd_theta]
+
+
+def _hlc_objects(hlc: Any) -> list[Any]:
+    """The objects of ``hlc`` whose arithmetic (``ops``) the trace replaces."""
+    objs = [hlc, hlc.fusion, *_pds(hlc)]
+    if isinstance(hlc, AFTPD):
+        objs += [hlc.loop_x, hlc.loop_y, hlc.loop_theta]
+    return objs
+
+
+def _hlc_slots(hlc: Any) -> list[tuple[Any, Any]]:
     out: list[tuple[Any, Any]] = []
-    for pd in (hlc.pd_x, hlc.pd_y, hlc.pd_theta):
+    for pd in _pds(hlc):
         out += [(pd, "previous"), (pd, "kp"), (pd, "kd")]
+    if isinstance(hlc, AFTPD):
+        for loop in (hlc.loop_x, hlc.loop_y, hlc.loop_theta):
+            out += [(loop, name) for name in ("kp", "kd", "u_p", "u_d")]
+            for tuner, adapter in ((loop.tuner_p, loop.adapter_p), (loop.tuner_d, loop.adapter_d)):
+                out += [(tuner.centers, i) for i in range(3)]
+                if adapter is not None:
+                    out += [(adapter.rls.theta, i) for i in range(3)]
+                    out += [(adapter.rls._p, i) for i in range(6)]
     out.append((hlc.fusion, "k"))
     out += [(hlc.last, name) for name in HLCRecord.__slots__ if name not in ("kp", "kd")]
     out += [(hlc.last.kp, i) for i in range(3)] + [(hlc.last.kd, i) for i in range(3)]
+    return out
+
+
+def _slots(hlc: Any, llc: Any, enc: Any, est: Any) -> list[tuple[Any, Any]]:
+    """The state a sample reads and writes: (object, attribute) or (list, index)."""
+    out = _hlc_slots(hlc)
     for pi in (llc.pi_left, llc.pi_right, llc.pi_offset):
         out += [(pi, "integral"), (pi, "saturated")]
     out += [(llc.last, name) for name in LLCRecord.__slots__]
@@ -110,136 +183,253 @@ def _set(slot: tuple[Any, Any], value: Any) -> None:
         setattr(c, key, value)
 
 
-_N_LOCALS = 5 + 7        # v_cmd, w_cmd, n_l, n_r, k_fusion, then the plant state
+def traceable(hlc: Any, llc: Any, enc: Any) -> bool:
+    """The loop of these objects can be compiled: a fixed-gain PD (PSO-PD off line) or an
+    AFT-PD, the floating-point LLC and the "window" speed estimate."""
+    kinds = (type(hlc) in (FixedPD, AFTPD)
+             or (type(hlc).__name__ == "PSOPD" and getattr(hlc, "online", None) is None))
+    return (kinds and type(llc) is LowLevelController and getattr(enc, "estimator", "")
+            == "window")
 
 
-class CompiledCore:
-    """:func:`~.closed_loop.loop_core` of a batch of ``n`` candidates as one compiled call.
+_DRIVER = """
+#include <string.h>
+#define NZ {nz}
+#define NU {nu}
+#define NR {nr}
+#define NP {np}
+#define NCOL {ncol}
+#define IDX {idx}
+typedef int (*wmr_sample_t)(const casadi_real**, casadi_real**, casadi_int*, casadi_real*, int);
+
+/* samples k0 .. k1 - 1 of every lane; u and rec hold `stride` samples per lane */
+CASADI_SYMBOL_EXPORT int wmr_segment(casadi_int n_lanes, casadi_int k0, casadi_int k1,
+    casadi_int stride, casadi_real* z, const casadi_real* u, const casadi_real* active,
+    const casadi_real* table, const casadi_real* p, casadi_real* rec, casadi_real* z_next,
+    casadi_int* iw, casadi_real* w) {{
+  casadi_int lane, k;
+  for (lane = 0; lane < n_lanes; ++lane) {{
+    casadi_real* zl = z + lane * NZ;
+    for (k = k0; k < k1; ++k) {{
+      const casadi_real* arg[4];
+      casadi_real* res[2];
+      wmr_sample_t f = active[k] != 0.0 ? {f1} : {f0};
+      arg[0] = zl;
+      arg[1] = u + (lane * stride + k) * NU;
+      arg[2] = table ? table + ((casadi_int) zl[IDX]) * NCOL : 0;
+      arg[3] = p + lane * NP;
+      res[0] = z_next;
+      res[1] = rec + (lane * stride + k) * NR;
+      if (f(arg, res, iw, w, 0)) return 1;
+      memcpy(zl, z_next, NZ * sizeof(casadi_real));
+    }}
+  }}
+  return 0;
+}}
+"""
+
+
+class _Library:
+    """The compiled segment driver of one trace, called through ctypes."""
+
+    def __init__(self, fns: list[ca.Function], layout: dict[str, int]) -> None:
+        f1, f0 = fns[0].name(), fns[-1].name()
+        source = _DRIVER.format(f1=f1, f0=f0, **layout)
+        path = shared_library(fns, extra_source=source, name=f"{f1}_loop")
+        if path is None:
+            raise RuntimeError("no working C compiler for the compiled loop")
+        lib = ctypes.CDLL(str(path))
+        n_iw = n_w = 1
+        for fn in fns:
+            sizes = [ctypes.c_longlong() for _ in range(4)]
+            getattr(lib, f"{fn.name()}_work")(*[ctypes.byref(s) for s in sizes])
+            n_iw, n_w = max(n_iw, int(sizes[2].value)), max(n_w, int(sizes[3].value))
+        self._iw = np.zeros(n_iw, dtype=np.int64)
+        self._w = np.zeros(n_w)
+        self._call = lib.wmr_segment
+        self._call.restype = ctypes.c_int
+        self._call.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 9
+        self._lib = lib
+
+    def bind(self, z: np.ndarray, u: np.ndarray, active: np.ndarray, table: np.ndarray | None,
+             p: np.ndarray, rec: np.ndarray, z_next: np.ndarray) -> Any:
+        """A call ``segment(k0, k1)`` on these (C-contiguous) buffers: ``z`` (lanes, nz),
+        ``u`` (lanes, n_steps, nu), ``active`` (n_steps,), ``p`` (lanes, np), ``rec``
+        (lanes, n_steps, nr)."""
+        lanes, stride = u.shape[0], u.shape[1]
+        ptrs: list[Any] = [a.ctypes.data for a in (z, u, active)]
+        ptrs.append(None if table is None else table.ctypes.data)
+        ptrs += [a.ctypes.data for a in (p, rec, z_next, self._iw, self._w)]
+        call = self._call
+        buffers = (z, u, active, table, p, rec, z_next)   # kept alive with the call
+
+        def segment(k0: int, k1: int) -> None:
+            if call(lanes, k0, k1, stride, *ptrs) != 0:
+                raise RuntimeError("the compiled loop reported an error")
+
+        segment.buffers = buffers                           # type: ignore[attr-defined]
+        return segment
+
+
+class CompiledLoop:
+    """Segments of :func:`~.closed_loop.run_loop` as one compiled call (module docstring).
 
     Parameters
     ----------
     config : Config
-    payload : bool
-        Case B.
-    n : int
-        Candidates.
     hlc, llc, enc, est
-        The loop's (batched) runtime and sensor objects; traced once, read and written
-        at every call.
+        The loop's runtime and sensor objects (floats, or arrays of n with ``batch=n``);
+        traced once per :meth:`key`, read and written at every segment.
+    reference : ReferenceSelector or Reference
+        "nearest" is searched in the compiled sample; "timed" and a fixed reference are
+        given to it sample by sample.
+    plant : Plant
+        Its model is traced; its parameters (one vector per robot) are an input.
+    batch : int or None
     held : bool
-        The HLC runs every few samples: also trace the samples without it.
+        The HLC runs every few samples: also trace the sample without it.
     """
 
-    _cache: dict[tuple[Any, ...], tuple[dict[bool, FastStepper], list[int],
-                                        dict[bool, list[int]]]] = {}
+    _cache: dict[str, tuple[_Library, list[int], list[int], Any]] = {}
 
-    def __init__(self, config: Config, payload: bool, n: int, hlc: Any, llc: Any, enc: Any,
-                 est: Any, held: bool) -> None:
-        self.n = n
+    def __init__(self, config: Config, hlc: Any, llc: Any, enc: Any, est: Any, reference: Any,
+                 plant: Any, batch: int | None, held: bool) -> None:
         self.hlc, self.llc, self.enc, self.est = hlc, llc, enc, est
+        self.batch = batch
+        self.lanes = 1 if batch is None else batch
+        self.model = plant.model
+        self.nx = len(self.model.initial_state(0.0, 0.0, 0.0))
+        self.enc_states = tuple(self.model.encoder_states)
         self.speed = enc._speed
         self.window = self.speed.window
+        self.selector = (reference if isinstance(reference, ReferenceSelector)
+                         and reference.mode == "nearest" else None)
+        self.timed = (reference if isinstance(reference, ReferenceSelector)
+                      and reference.mode == "timed" else None)
+        self.fixed = reference if not isinstance(reference, ReferenceSelector) else None
         self._slots = _slots(hlc, llc, enc, est)
-        key = (config, bool(payload), n, hlc.kind, hlc.fusion.tuner is not None, held)
+        self._kinds = [_kind(_get(s)) for s in self._slots]
+        n_par = plant.function.size1_in(2)
+        self._p = np.ascontiguousarray(np.asarray(plant.params, float).reshape(self.lanes, n_par))
+        self._ref0 = _N_LOCALS + self.nx
+        self._sel0 = self._ref0 + 5
+        self._slot0 = self._sel0 + 2
+        self._hist0 = self._slot0 + len(self._slots)
+        self.nz = self._hist0 + 2 * self.window
+        self.table = (None if self.selector is None
+                      else np.ascontiguousarray(self.selector.window_table()))
+        key = self.key(config, held)
         if key not in self._cache:
-            self._cache[key] = self._compile(config, payload, held)
-        self._fns, read, written = self._cache[key]
-        # only what the sample reads is gathered, only what it changes written back
-        self._read = [(_N_LOCALS + i, self._slots[i]) for i in read]
-        # the diagnostics no sample reads (the HLC's and LLC's records but for the gains and
-        # k the loop records, the PIs' saturated flags) are written back by flush() only
-        diagnostic = ({id(hlc.last), id(llc.last)}, {"kp", "kd", "k"})
-        _Entry = tuple[int, Any, Any, bool, bool]
-        self._written: dict[bool, list[_Entry]] = {}
-        self._deferred: dict[bool, list[_Entry]] = {}
-        for active, rows in written.items():     # with and without the HLC
-            self._written[active], self._deferred[active] = [], []
-            for i in rows:
-                c, key = self._slots[i]
-                value = _get(self._slots[i])
-                boolean = isinstance(value, (bool, np.bool_)) or (
-                    isinstance(value, np.ndarray) and value.dtype == bool)
-                entry = (_N_LOCALS + i, c, key, isinstance(c, list), boolean)
-                lazy = ((id(c) in diagnostic[0] and key not in diagnostic[1])
-                        or key == "saturated")
-                (self._deferred if lazy else self._written)[active].append(entry)
-        # the last output of each kind, and which came last (flush writes it last)
-        self._last: dict[bool, np.ndarray | None] = {True: None, False: None}
-        self._last_active = True
-        nz = _N_LOCALS + len(self._slots) + 2 * self.window
-        self._z = np.zeros((nz, n))
-        self._r = np.empty((5, n))
-        self._p = np.empty(n)
+            self._cache[key] = self._compile(held) + (self.model,)
+        self._lib, read, written, _ = self._cache[key]
+        self._read = [(self._slot0 + i, self._slots[i]) for i in read]
+        self._written = [(self._slot0 + i, self._slots[i], self._kinds[i]) for i in written]
+        # the pose estimate: the camera events between segments read and write it
+        self._live_read = [entry for entry in self._read if entry[1][0] is est]
+        self._live_written = [entry for entry in self._written if entry[1][0] is est]
+        self._z = np.zeros((self.lanes, self.nz))
+        self._z_next = np.zeros(self.nz)
 
-    @classmethod
-    def get(cls, config: Config, payload: bool, n: int, hlc: Any, llc: Any, enc: Any, est: Any,
-            held: bool) -> CompiledCore:
-        """The compiled core for these objects (the compiled functions are cached)."""
-        return cls(config, payload, n, hlc, llc, enc, est, held)
+    def key(self, config: Config, held: bool) -> str:
+        """What the trace depends on: the configuration, the model, the controller's class
+        and constants, the LLC's, the reference mode and window, ``held``."""
+        hlc = self.hlc.to_dict()
+        hlc.pop("centers", None)               # AFT-PD's centres: state, an input
+        if not isinstance(self.hlc, AFTPD):
+            hlc.pop("gains", None)             # a fixed PD's gains: state, an input
+        mode = ("nearest" if self.selector is not None else
+                "timed" if self.timed is not None else "fixed")
+        window = self.selector.window if self.selector is not None else 0
+        scale = self.selector.heading_scale if self.selector is not None else 0.0
+        parts = [repr(config), type(self.hlc).__name__,
+                 json.dumps(hlc, sort_keys=True, default=str),
+                 json.dumps(self.llc.to_dict(), sort_keys=True), mode, str(window), repr(scale),
+                 str(bool(held)), str(id(self.model))]
+        return "\n".join(parts)
 
-    def _compile(self, config: Config, payload: bool,
-                 held: bool) -> tuple[dict[bool, FastStepper], list[int], dict[bool, list[int]]]:
-        from .closed_loop import loop_core, model_for
+    def _objects(self) -> list[Any]:
+        llc = self.llc
+        return (_hlc_objects(self.hlc) + [llc, llc.pi_left, llc.pi_right, llc.pi_offset,
+                                          self.enc, self.est])
 
-        model = model_for(config)
-        params = ca.DM(model.params(payload=payload))
-        objs = (self.hlc, self.hlc.pd_x, self.hlc.pd_y, self.hlc.pd_theta, self.hlc.fusion,
-                self.llc, self.llc.pi_left, self.llc.pi_right, self.llc.pi_offset, self.enc,
-                self.est)
+    def _compile(self, held: bool) -> tuple[_Library, list[int], list[int]]:
+        from .closed_loop import loop_core
+
+        model = self.model
+        objs = self._objects()
         saved_ops = [o.ops for o in objs]
         saved = [_get(s) for s in self._slots]
         speed = self.speed
         saved_speed = (list(speed._hist_l), list(speed._hist_r), speed._i, speed._n,
                        speed._scale)
-        ns, w = len(self._slots), self.window
-        nz = _N_LOCALS + ns + 2 * w
-        fns = {}
+        ns, w, nx = len(self._slots), self.window, self.nx
+        n_col = len(ReferenceSelector.WINDOW_COLUMNS)
+        fns = []
         read: set[int] = set()
-        written: dict[bool, list[int]] = {}
+        written: set[int] = set()
         try:
             for active in ((True, False) if held else (True,)):
-                z, p = ca.SX.sym("z", nz), ca.SX.sym("p", 1)
-                r: Any = ca.SX.sym("r", 5)
+                z = ca.SX.sym("z", self.nz)
+                u = ca.SX.sym("u", _N_U)
+                win = ca.SX.sym("win", (self.window_rows() * n_col) if self.selector else 1)
+                p = ca.SX.sym("p", self._p.shape[1])
                 for o in objs:
                     o.ops = SX
                 for i, s in enumerate(self._slots):
-                    _set(s, z[_N_LOCALS + i])
-                base = _N_LOCALS + ns
-                speed._hist_l = [z[base + j] for j in range(w)]   # oldest first: ring at 0
-                speed._hist_r = [z[base + w + j] for j in range(w)]
+                    _set(s, z[self._slot0 + i])
+                h0 = self._hist0
+                speed._hist_l = [z[h0 + j] for j in range(w)]      # oldest first: ring at 0
+                speed._hist_r = [z[h0 + w + j] for j in range(w)]
                 speed._i = 0
                 speed._n = speed.window                            # the window is full
                 speed._scale = speed.rad_per_count / (speed.window * speed.dt)
-                state = ca.vertcat(*[z[5 + j] for j in range(7)])
+                state = z[_N_LOCALS:_N_LOCALS + nx]
+                r0 = self._ref0
+                ref = Reference._make([z[r0], z[r0 + 1], z[r0 + 2], z[r0 + 3], z[r0 + 4], -1])
+                index, finished = z[self._sel0], z[self._sel0 + 1]
+                est = self.est
+                pose = (est.x, est.y, est.theta)
+                with _tracing():
+                    if active:
+                        if self.selector is not None:
+                            rows = [[win[m * n_col + c] for c in range(n_col)]
+                                    for m in range(self.window_rows())]
+                            ref, index, finished = self.selector.select_rows(rows, index, pose,
+                                                                             SX)
+                        else:
+                            ref = Reference._make([u[1], u[2], u[3], u[4], u[5], -1])
+                    rec = [state[0], state[1], state[2], pose[0], pose[1], pose[2], ref.x,
+                           ref.y, ref.theta, state[3], state[4], z[2], z[3]]
 
-                def plant(x: Any, u: Any) -> Any:
-                    return model.step(x, ca.vertcat(*u), params)
+                    def plant(x: Any, uu: Any, p: Any = p) -> Any:
+                        return model.step(x, ca.vertcat(*uu), p)
 
-                core = loop_core(self.hlc, self.llc, plant, self.enc, self.est)
-                with _logic_operators():
+                    core = loop_core(self.hlc, self.llc, plant, self.enc, est,
+                                     *self.enc_states)
                     v, om, w_app, pl, pr, x_next, n_l, n_r, k_f = core(
-                        active, (self.est.x, self.est.y, self.est.theta),
-                        Reference(r[0], r[1], r[2], r[3], r[4]), p[0], z[0], z[1], z[2], z[3],
-                        state, z[4])
-                out = [v, om, n_l, n_r, k_f] + [x_next[j] for j in range(7)]
+                        active, pose, ref, u[0], z[0], z[1], z[2], z[3], state, z[4])
+                rec += [pl, pr, v, w_app, k_f]
+                last = self.hlc.last
+                rec += (list(last.kp) + list(last.kd)) if active else [ca.SX(math.nan)] * 6
+                out = [v, om, n_l, n_r, k_f] + [x_next[j] for j in range(nx)]
+                out += [ref.x, ref.y, ref.theta, ref.v, ref.omega, index, finished]
                 out += [_get(s) for s in self._slots]
-                out += list(speed._hist_l) + list(speed._hist_r) + [w_app, pl, pr]
-                expr = ca.vertcat(*[ca.SX(o) for o in out])
-                written[active] = []
+                # the rings advanced by one: oldest first again
+                hl, hr = speed._hist_l, speed._hist_r
+                out += hl[1:] + hl[:1] + hr[1:] + hr[:1]
+                z_next = ca.vertcat(*[ca.SX(o) for o in out])
+                rec_out = ca.vertcat(*[ca.SX(r) for r in rec])
                 for i in range(ns):
-                    zi = z[_N_LOCALS + i]
-                    if ca.depends_on(expr, zi):
+                    zi = z[self._slot0 + i]
+                    if ca.depends_on(z_next, zi) or ca.depends_on(rec_out, zi):
                         read.add(i)
-                    if not ca.is_equal(expr[_N_LOCALS + i], zi):
-                        written[active].append(i)
-                one = ca.Function("core", [z, r, p], [expr])
-                n = self.n
-                zs, rs, ps = ca.MX.sym("Z", nz * n), ca.MX.sym("R", 5 * n), ca.MX.sym("P", n)
-                mapped = one.map(n)(ca.reshape(zs, nz, n), ca.reshape(rs, 5, n),
-                                    ca.reshape(ps, 1, n))
-                name = f"loop_core_{n}_{int(active)}_{int(payload)}"
-                fns[active] = FastStepper(ca.Function(name, [zs, rs, ps],
-                                                      [ca.reshape(mapped, (nz + 3) * n, 1)]))
+                    if not ca.is_equal(z_next[self._slot0 + i], zi):
+                        written.add(i)
+                name = f"wmr_sample_{int(active)}"
+                with _tracing():                    # cse rebuilds nodes: as traced
+                    shared = ca.cse(ca.vertcat(z_next, rec_out))
+                fns.append(ca.Function(name, [z, u, win, p],
+                                       [shared[:self.nz], shared[self.nz:]]))
         finally:
             for o, ops in zip(objs, saved_ops):
                 o.ops = ops
@@ -247,56 +437,156 @@ class CompiledCore:
                 _set(s, value)
             (speed._hist_l, speed._hist_r, speed._i, speed._n,
              speed._scale) = saved_speed
-        return fns, sorted(read), written
+        layout = {"nz": self.nz, "nu": _N_U, "nr": len(RECORDED), "np": self._p.shape[1],
+                  "ncol": n_col, "idx": self._sel0}
+        return _Library(fns, layout), sorted(read), sorted(written)
 
-    @staticmethod
-    def _write(o: np.ndarray, entries: list[tuple[int, Any, Any, bool, bool]]) -> None:
-        for row, c, key, is_list, boolean in entries:
-            v = o[row] != 0.0 if boolean else o[row]
-            if is_list:
-                c[key] = v
-            else:
-                setattr(c, key, v)
-
-    def flush(self) -> None:
-        """Write back the diagnostics of the last compiled sample (the records, the PIs'
-        saturation): before a sample on numpy and at the end of the run."""
-        last = self._last_active
-        for active in (not last, last):
-            o = self._last[active]
-            if o is not None:
-                self._write(o, self._deferred[active])
-                self._last[active] = None
+    def window_rows(self) -> int:
+        """Rows of the trajectory table a "nearest" sample searches."""
+        return self.selector.window if self.selector is not None else 0
 
     def ready(self, k: int) -> bool:
         """Sample ``k`` can run compiled (not the first; the speed window is full)."""
-        return k > 0 and self.speed._n >= self.window and self.hlc.pd_x.previous is not None
+        return k > 0 and self.speed._n >= self.window and all(
+            pd.previous is not None for pd in _pds(self.hlc))
 
-    def __call__(self, active: bool, ref: Any, pert: float, v_cmd: Any, w_cmd: Any, n_l: Any,
-                 n_r: Any, state: np.ndarray, k_fusion: Any) -> tuple[Any, ...]:
-        n, w, speed = self.n, self.window, self.speed
+    def prepare(self, n_steps: int, active: np.ndarray, pert: Any) -> None:
+        """Buffers for a run of ``n_steps`` samples: the HLC's samples (1.0 where it runs) and
+        the perturbation of each sample ((n_steps,) or (n_steps, lanes))."""
+        lanes = self.lanes
+        u = np.zeros((lanes, n_steps, _N_U))
+        perturbation = np.asarray(pert, dtype=float)[:n_steps]
+        u[:, :, 0] = perturbation if perturbation.ndim == 1 else perturbation.T
+        if self.fixed is not None:
+            f = self.fixed
+            u[:, :, 1:] = (f.x, f.y, f.theta, f.v, f.omega)
+        self._u = u
+        self._active = np.ascontiguousarray(active, dtype=float)
+        self.records = np.full((lanes, n_steps, len(RECORDED)), math.nan)
+        self.compiled_steps = np.zeros(n_steps, dtype=bool)
+        self._segment = self._lib.bind(self._z, u, self._active, self.table, self._p,
+                                       self.records, self._z_next)
+        self._stale = True
+
+    def run(self, k0: int, k1: int, ref: Any, dt: float, local: tuple[Any, ...],
+            state: Any) -> tuple[Any, tuple[Any, ...], Any]:
+        """Samples ``k0 .. k1 - 1`` (their records go to :attr:`records`).
+
+        Parameters
+        ----------
+        ref : Reference
+            The reference held from the last HLC sample.
+        dt : float
+            T_s (the time of a "timed" reference).
+        local : tuple
+            ``(v_cmd, omega_cmd, n_l, n_r, k_fusion)`` before sample k0.
+        state : ndarray
+            The plant state before sample k0 ((n_x,) or (n_x, n)).
+
+        Returns
+        -------
+        ref, local, state
+            After sample k1 - 1.  The objects' state that only samples read (the
+            controllers', the speed window's) stays in the compiled state until
+            :meth:`flush`; the pose estimate, which the camera events change, is
+            written back at once.
+        """
+        if self.timed is not None:
+            u = self._u
+            for k in (k0 + np.flatnonzero(self._active[k0:k1])).tolist():
+                r = self.timed.select(None, k * dt)
+                u[:, k, 1:] = (r.x, r.y, r.theta, r.v, r.omega)
+                ref = r
         z = self._z
-        nz = z.shape[0]
-        z[0], z[1], z[2], z[3], z[4] = v_cmd, w_cmd, n_l, n_r, k_fusion
-        z[5:12] = state
-        for row, (c, key) in self._read:
-            z[row] = c[key] if type(c) is list else getattr(c, key)
-        i0 = speed._i
-        base = nz - 2 * w
-        hl, hr = speed._hist_l, speed._hist_r
-        for j in range(w):
-            z[base + j] = hl[(i0 + j) % w]
-            z[base + w + j] = hr[(i0 + j) % w]
-        rr = self._r
-        rr[0], rr[1], rr[2], rr[3], rr[4] = ref.x, ref.y, ref.theta, ref.v, ref.omega
-        self._p[:] = pert
-        out = self._fns[active](z.T.ravel(), rr.T.ravel(), self._p)
-        o = np.ascontiguousarray(out.reshape(n, nz + 3).T)
-        self._write(o, self._written[active])
-        self._last[active] = o
-        self._last_active = active
-        for j in range(w):
-            hl[(i0 + j) % w] = o[base + j]
-            hr[(i0 + j) % w] = o[base + w + j]
-        speed._i = (i0 + 1) % w
-        return (o[0], o[1], o[nz], o[nz + 1], o[nz + 2], o[5:12], o[2], o[3], o[4])
+        for j, value in enumerate(local):
+            z[:, j] = value
+        z[:, _N_LOCALS:_N_LOCALS + self.nx] = np.asarray(state).T
+        z[:, self._ref0:self._ref0 + 5] = np.asarray(ref[:5], dtype=float).T
+        if self._stale:                    # a sample ran on the objects: gather them all
+            self._gather(self._read)
+            self._stale = False
+        else:
+            self._gather(self._live_read)
+        self._segment(k0, k1)
+        self.compiled_steps[k0:k1] = True
+        scalar = self.batch is None
+        row = z[0].tolist() if scalar else None
+        for col, slot, kind in self._live_written:
+            _set(slot, kind(row[col]) if scalar else z[:, col].copy())   # type: ignore[index]
+        if scalar:
+            local = tuple(row[:_N_LOCALS])                                 # type: ignore[index]
+            state = z[0, _N_LOCALS:_N_LOCALS + self.nx].copy()
+        else:
+            local = tuple(z[:, j].copy() for j in range(_N_LOCALS))
+            state = np.ascontiguousarray(z[:, _N_LOCALS:_N_LOCALS + self.nx].T)
+        return self._reference(z, ref), local, state
+
+    def _gather(self, slots: list[tuple[int, tuple[Any, Any]]]) -> None:
+        z = self._z
+        if self.selector is not None:
+            z[:, self._sel0] = self.selector.index
+            z[:, self._sel0 + 1] = self.selector.finished
+        for col, (c, key) in slots:
+            z[:, col] = c[key] if type(c) is list else getattr(c, key)
+        if slots is self._read:
+            h0, w, sp = self._hist0, self.window, self.speed
+            i0 = sp._i
+            for j in range(w):                              # oldest first
+                z[:, h0 + j] = sp._hist_l[(i0 + j) % w]
+                z[:, h0 + w + j] = sp._hist_r[(i0 + j) % w]
+
+    def flush(self) -> None:
+        """Write the compiled state back into the objects (before a sample runs on them, and
+        at the end of the run)."""
+        if self._stale:
+            return
+        z = self._z
+        scalar = self.batch is None
+        if scalar:
+            row = z[0].tolist()
+            for col, slot, kind in self._written:
+                _set(slot, kind(row[col]))
+            column = row.__getitem__
+        else:
+            for col, slot, kind in self._written:
+                _set(slot, z[:, col] != 0.0 if kind is bool else z[:, col].copy())
+
+            def column(i: int) -> Any:
+                return z[:, i].copy()
+        h0, w, sp = self._hist0, self.window, self.speed
+        sp._hist_l = [column(h0 + j) for j in range(w)]        # oldest first: ring at 0
+        sp._hist_r = [column(h0 + w + j) for j in range(w)]
+        sp._i = 0
+        self._stale = True
+
+    def _reference(self, z: np.ndarray, ref: Any) -> Any:
+        """The reference held after a segment (the selector's index written back)."""
+        if self.timed is not None:
+            return ref
+        scalar = self.batch is None
+        index = ref.index
+        if self.selector is not None:
+            sel: Any = self.selector
+            if scalar:
+                sel.index = int(z[0, self._sel0])
+                sel.finished = bool(z[0, self._sel0 + 1] != 0.0)
+            else:
+                sel.index = z[:, self._sel0].astype(np.intp)
+                sel.finished = z[:, self._sel0 + 1] != 0.0
+            index = sel.index
+        r0 = self._ref0
+        if scalar:
+            return Reference._make(z[0, r0:r0 + 5].tolist() + [index])
+        return Reference._make([z[:, r0 + j].copy() for j in range(5)] + [index])
+
+
+def _kind(value: Any) -> Any:
+    """How a slot's value is written back: ``bool``, ``int`` or ``float`` for one robot
+    (the runtime's own types), ``bool`` or ``float`` (an array) for a batch."""
+    if isinstance(value, np.ndarray):
+        return bool if value.dtype == bool else float
+    if isinstance(value, (bool, np.bool_)):
+        return bool
+    if isinstance(value, int):
+        return int
+    return float
