@@ -32,16 +32,20 @@ configurations, ``tests/sim_batch_test.py`` batched and scalar runs.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import json
 import math
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any
 
 import casadi as ca
 import numpy as np
 
 from ..config import Config
+from ..config.paths import cache_dir
 from ..models.compiled import shared_library
 from ..runtime.hlc import AFTPD, HLCRecord, FixedPD
 from ..runtime.llc import LLCRecord, LowLevelController
@@ -183,6 +187,30 @@ def _set(slot: tuple[Any, Any], value: Any) -> None:
         setattr(c, key, value)
 
 
+_SOURCES: list[str] = []
+_MODELS: dict[int, tuple[Any, str]] = {}
+
+
+def _model_digest(model: Any) -> str:
+    """A digest of the model's discrete step (its serialised CasADi Function)."""
+    if id(model) not in _MODELS:                 # the model is kept: its id stays its own
+        _MODELS[id(model)] = (model, hashlib.sha256(model.step.serialize().encode())
+                              .hexdigest())
+    return _MODELS[id(model)][1]
+
+
+def _source_digest() -> str:
+    """A digest of the source of the packages a trace runs (runtime, sim, models, config)."""
+    if not _SOURCES:
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha256()
+        for folder in ("runtime", "sim", "models", "config"):
+            for path in sorted((root / folder).glob("*.py")):
+                h.update(path.name.encode() + b"\0" + path.read_bytes())
+        _SOURCES.append(h.hexdigest())
+    return _SOURCES[0]
+
+
 def traceable(hlc: Any, llc: Any, enc: Any) -> bool:
     """The loop of these objects can be compiled: a fixed-gain PD (PSO-PD off line) or an
     AFT-PD, the floating-point LLC and the "window" speed estimate."""
@@ -230,19 +258,14 @@ CASADI_SYMBOL_EXPORT int wmr_segment(casadi_int n_lanes, casadi_int k0, casadi_i
 
 
 class _Library:
-    """The compiled segment driver of one trace, called through ctypes."""
+    """The compiled segment driver of one trace (a shared library), called through ctypes."""
 
-    def __init__(self, fns: list[ca.Function], layout: dict[str, int]) -> None:
-        f1, f0 = fns[0].name(), fns[-1].name()
-        source = _DRIVER.format(f1=f1, f0=f0, **layout)
-        path = shared_library(fns, extra_source=source, name=f"{f1}_loop")
-        if path is None:
-            raise RuntimeError("no working C compiler for the compiled loop")
-        lib = ctypes.CDLL(str(path))
+    def __init__(self, path: str, functions: list[str]) -> None:
+        lib = ctypes.CDLL(path)
         n_iw = n_w = 1
-        for fn in fns:
+        for name in functions:
             sizes = [ctypes.c_longlong() for _ in range(4)]
-            getattr(lib, f"{fn.name()}_work")(*[ctypes.byref(s) for s in sizes])
+            getattr(lib, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
             n_iw, n_w = max(n_iw, int(sizes[2].value)), max(n_w, int(sizes[3].value))
         self._iw = np.zeros(n_iw, dtype=np.int64)
         self._w = np.zeros(n_w)
@@ -250,6 +273,17 @@ class _Library:
         self._call.restype = ctypes.c_int
         self._call.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 9
         self._lib = lib
+
+    @classmethod
+    def build(cls, fns: list[ca.Function], layout: dict[str, int]) -> str:
+        """Compile the sample functions ``fns`` (with and without the HLC) and the driver;
+        returns the library's path."""
+        f1, f0 = fns[0].name(), fns[-1].name()
+        source = _DRIVER.format(f1=f1, f0=f0, **layout)
+        path = shared_library(fns, extra_source=source, name=f"{f1}_loop")
+        if path is None:
+            raise RuntimeError("no working C compiler for the compiled loop")
+        return str(path)
 
     def bind(self, z: np.ndarray, u: np.ndarray, active: np.ndarray, table: np.ndarray | None,
              p: np.ndarray, rec: np.ndarray, z_next: np.ndarray) -> Any:
@@ -270,7 +304,6 @@ class _Library:
         segment.buffers = buffers                           # type: ignore[attr-defined]
         return segment
 
-
 class CompiledLoop:
     """Segments of :func:`~.closed_loop.run_loop` as one compiled call (module docstring).
 
@@ -290,7 +323,8 @@ class CompiledLoop:
         The HLC runs every few samples: also trace the sample without it.
     """
 
-    _cache: dict[str, tuple[_Library, list[int], list[int], Any]] = {}
+    # per process: the loaded library and the slots it reads and writes
+    _cache: dict[str, tuple[_Library, list[int], list[int]]] = {}
 
     def __init__(self, config: Config, hlc: Any, llc: Any, enc: Any, est: Any, reference: Any,
                  plant: Any, batch: int | None, held: bool) -> None:
@@ -320,8 +354,8 @@ class CompiledLoop:
                       else np.ascontiguousarray(self.selector.window_table()))
         key = self.key(config, held)
         if key not in self._cache:
-            self._cache[key] = self._compile(held) + (self.model,)
-        self._lib, read, written, _ = self._cache[key]
+            self._cache[key] = self._load(key, held)
+        self._lib, read, written = self._cache[key]
         self._read = [(self._slot0 + i, self._slots[i]) for i in read]
         self._written = [(self._slot0 + i, self._slots[i], self._kinds[i]) for i in written]
         # the pose estimate: the camera events between segments read and write it
@@ -331,8 +365,8 @@ class CompiledLoop:
         self._z_next = np.zeros(self.nz)
 
     def key(self, config: Config, held: bool) -> str:
-        """What the trace depends on: the configuration, the model, the controller's class
-        and constants, the LLC's, the reference mode and window, ``held``."""
+        """What the trace depends on: the configuration, the model's step, the controller's
+        class and constants, the LLC's, the reference mode and window, ``held``."""
         hlc = self.hlc.to_dict()
         hlc.pop("centers", None)               # AFT-PD's centres: state, an input
         if not isinstance(self.hlc, AFTPD):
@@ -344,15 +378,37 @@ class CompiledLoop:
         parts = [repr(config), type(self.hlc).__name__,
                  json.dumps(hlc, sort_keys=True, default=str),
                  json.dumps(self.llc.to_dict(), sort_keys=True), mode, str(window), repr(scale),
-                 str(bool(held)), str(id(self.model))]
+                 str(bool(held)), _model_digest(self.model)]
         return "\n".join(parts)
+
+    def _load(self, key: str, held: bool) -> tuple[_Library, list[int], list[int]]:
+        """The compiled trace of ``key``: from the disk cache (keyed also by the package's
+        source, so a changed class is traced again), else traced, compiled and stored."""
+        digest = hashlib.sha256((key + _source_digest()).encode()).hexdigest()[:20]
+        entry = cache_dir() / f"loop_{digest}.json"
+        try:
+            meta = json.loads(entry.read_text())
+            if Path(meta["library"]).exists():
+                return _Library(meta["library"], meta["functions"]), meta["read"], meta["written"]
+        except (OSError, ValueError, KeyError):
+            pass
+        fns, layout, read, written = self._trace(held)
+        path = _Library.build(fns, layout)
+        meta = {"library": path, "functions": [f.name() for f in fns], "read": read,
+                "written": written}
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        partial = entry.with_suffix(f".{os.getpid()}.tmp")
+        partial.write_text(json.dumps(meta))
+        os.replace(partial, entry)                     # atomic: never a half-written entry
+        return _Library(path, meta["functions"]), read, written
 
     def _objects(self) -> list[Any]:
         llc = self.llc
         return (_hlc_objects(self.hlc) + [llc, llc.pi_left, llc.pi_right, llc.pi_offset,
                                           self.enc, self.est])
 
-    def _compile(self, held: bool) -> tuple[_Library, list[int], list[int]]:
+    def _trace(self, held: bool) -> tuple[list[ca.Function], dict[str, int], list[int],
+                                          list[int]]:
         from .closed_loop import loop_core
 
         model = self.model
@@ -419,9 +475,10 @@ class CompiledLoop:
                 out += hl[1:] + hl[:1] + hr[1:] + hr[:1]
                 z_next = ca.vertcat(*[ca.SX(o) for o in out])
                 rec_out = ca.vertcat(*[ca.SX(r) for r in rec])
+                used = {v.name() for v in ca.symvar(ca.vertcat(z_next, rec_out))}
                 for i in range(ns):
                     zi = z[self._slot0 + i]
-                    if ca.depends_on(z_next, zi) or ca.depends_on(rec_out, zi):
+                    if zi.name() in used:
                         read.add(i)
                     if not ca.is_equal(z_next[self._slot0 + i], zi):
                         written.add(i)
@@ -439,7 +496,7 @@ class CompiledLoop:
              speed._scale) = saved_speed
         layout = {"nz": self.nz, "nu": _N_U, "nr": len(RECORDED), "np": self._p.shape[1],
                   "ncol": n_col, "idx": self._sel0}
-        return _Library(fns, layout), sorted(read), sorted(written)
+        return fns, layout, sorted(read), sorted(written)
 
     def window_rows(self) -> int:
         """Rows of the trajectory table a "nearest" sample searches."""
