@@ -548,17 +548,17 @@ class CompiledLoop:
             :meth:`flush`; the pose estimate, which the camera events change, is
             written back at once.
         """
-        if self.timed is not None:
-            u = self._u
-            for k in (k0 + np.flatnonzero(self._active[k0:k1])).tolist():
-                r = self.timed.select(None, k * dt)
-                u[:, k, 1:] = (r.x, r.y, r.theta, r.v, r.omega)
-                ref = r
         z = self._z
         for j, value in enumerate(local):
             z[:, j] = value
         z[:, _N_LOCALS:_N_LOCALS + self.nx] = np.asarray(state).T
         z[:, self._ref0:self._ref0 + 5] = np.asarray(ref[:5], dtype=float).T
+        if self.timed is not None:                      # the references of the HLC's samples
+            u = self._u
+            for k in (k0 + np.flatnonzero(self._active[k0:k1])).tolist():
+                r = self.timed.select(None, k * dt)
+                u[:, k, 1:] = (r.x, r.y, r.theta, r.v, r.omega)
+                ref = r
         if self._stale:                    # a sample ran on the objects: gather them all
             self._gather(self._read)
             self._stale = False
