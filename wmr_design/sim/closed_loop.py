@@ -14,11 +14,17 @@ One simulation step is the T_s = 1 ms of the paper's HLC and LLC (section 3):
    the step) advance the true state; the encoders count the new wheel angles and
    odometry integrates the counts.
 
-The loop keeps per-step Python work small: plain floats, preallocated lists, the
-compiled ctypes step.  :func:`run_loop` is the engine; :func:`simulate` runs a
-path (Table 8, Fig 16), :func:`simulate_step` the in-place orientation step
-(Table 7), and the straight run of Table 6 calls :func:`run_loop` with a constant
-command and no HLC.
+The loop runs the runtime objects themselves.  Between two camera events (a frame
+captured, a frame delivered) every sample does the same, so those samples run as one
+compiled call (:mod:`.traced`: the sample traced once from the same objects on CasADi
+symbols, compiled to C, bit for bit the Python loop) when the controller is a fixed-gain
+PD or AFT-PD with the floating-point LLC and the "window" speed estimate
+(:func:`.traced.traceable`); any other loop (the firmware's fixed-point LLC, edge timing,
+NMPC, Kanayama, pure pursuit, on-line PSO-PD, a wrapped controller) runs sample by sample
+on the objects, as does ``compiled=False``.  :func:`run_loop` is the engine;
+:func:`simulate` runs a path (Table 8, Fig 16), :func:`simulate_step` the in-place
+orientation step (Table 7), and the straight run of Table 6 calls :func:`run_loop` with
+a constant command and no HLC.
 
 Batched: the same loop runs n candidates at once (a PSO swarm, each particle a set
 of PD gains): ``run_loop(..., batch=n)`` with a controller made with ``batch=n``
@@ -26,10 +32,9 @@ of PD gains): ``run_loop(..., batch=n)`` with a controller made with ``batch=n``
 same runtime or sensor class on arrays of n (:mod:`wmr_design.runtime.ops`), the
 plant steps the n robots in one compiled call, and every candidate sees the camera
 noise of the seed, so candidate i's run equals the scalar run with its gains (a
-property test checks 1e-9).  The regular samples run :func:`loop_core` as one compiled
-call, traced once from the same objects on CasADi symbols (:mod:`.traced`);
-``compile_batch=False`` keeps every sample on numpy.  What the batch cannot model is refused by name
-(:func:`check_batch`).  :func:`simulate_batch` is :func:`simulate` for a batch.
+property test checks 1e-9); the compiled segments run the n robots one after the other.
+What the batch cannot model is refused by name (:func:`check_batch`).
+:func:`simulate_batch` is :func:`simulate` for a batch.
 """
 
 from __future__ import annotations
