@@ -163,3 +163,32 @@ def test_the_trace_is_cached_on_disk_and_retraced_when_unusable(l_traj, tmp_path
     entry.write_text(json.dumps(meta))
     _assert_same(first, run())
     assert len(calls) == 3
+
+
+def test_a_sweep_of_aft_pd_design_parameters_runs_one_trace(l_traj, tmp_path, monkeypatch):
+    """The gain range, input scales, fusion scale and LS target are inputs of the trace: a
+    sweep of them compiles once, and each run is still the Python loop's."""
+    monkeypatch.setenv("WMR_DESIGN_CACHE", str(tmp_path))
+    monkeypatch.setattr(traced.CompiledLoop, "_cache", {})
+    calls = []
+    trace = traced.CompiledLoop._trace
+
+    def counting(self, held):
+        calls.append(held)
+        return trace(self, held)
+
+    monkeypatch.setattr(traced.CompiledLoop, "_trace", counting)
+    fuzzy, ls = CFG.hlc.fuzzy, CFG.hlc.least_squares
+    variants = [
+        dataclasses.replace(fuzzy, gain_low=1.0, gain_high=3.0),
+        dataclasses.replace(fuzzy, position_error_scale=0.01, angle_rate_scale=0.7,
+                            fusion_error_scale=0.02),
+        None]
+    for k, fz in enumerate(variants):
+        hlc_cfg = dataclasses.replace(CFG.hlc, fuzzy=fz or fuzzy, least_squares=dataclasses.replace(
+            ls, reference_time_constant=0.1) if fz is None else ls)
+        cfg = dataclasses.replace(CFG, hlc=hlc_cfg)
+        runs = [_run(cfg, "aft-pd", lambda: ReferenceSelector.from_config(l_traj, cfg), 400,
+                     compiled) for compiled in (True, False)]
+        _assert_same(*runs)
+    assert len(calls) == 1

@@ -145,25 +145,32 @@ def _hlc_objects(hlc: Any) -> list[Any]:
 
 
 def _hlc_slots(hlc: Any) -> list[tuple[Any, Any]]:
-    out: list[tuple[Any, Any]] = []
+    out: list[tuple[Any, Any]] = [(hlc, "max_angular_velocity")]
     for pd in _pds(hlc):
-        out += [(pd, "previous"), (pd, "kp"), (pd, "kd")]
+        out += [(pd, "previous"), (pd, "kp"), (pd, "kd"), (pd, "_inv_dt")]
     if isinstance(hlc, AFTPD):
         for loop in (hlc.loop_x, hlc.loop_y, hlc.loop_theta):
             out += [(loop, name) for name in ("kp", "kd", "u_p", "u_d")]
+            # design parameters (gain range, input scales, LS target): inputs, so a sweep
+            # of them runs one compiled trace
+            out += [(loop, name) for name in ("kp_table", "kd_table", "gain_low", "gain_high",
+                                              "_inv_es", "_inv_rs", "_inv_tau")]
             for tuner, adapter in ((loop.tuner_p, loop.adapter_p), (loop.tuner_d, loop.adapter_d)):
                 out += [(tuner.centers, i) for i in range(3)]
                 if adapter is not None:
+                    out += [(adapter, name) for name in ("sign", "gain", "low", "high")]
+                    out += [(adapter.rls, "max_variance")]
                     out += [(adapter.rls.theta, i) for i in range(3)]
                     out += [(adapter.rls._p, i) for i in range(6)]
-    out.append((hlc.fusion, "k"))
+    out += [(hlc.fusion, name) for name in ("k", "k_fixed", "_inv_scale")]
     out += [(hlc.last, name) for name in HLCRecord.__slots__ if name not in ("kp", "kd")]
     out += [(hlc.last.kp, i) for i in range(3)] + [(hlc.last.kd, i) for i in range(3)]
     return out
 
 
 def _slots(hlc: Any, llc: Any, enc: Any, est: Any) -> list[tuple[Any, Any]]:
-    """The state a sample reads and writes: (object, attribute) or (list, index)."""
+    """The state a sample reads and writes, and the controller's design parameters:
+    (object, attribute) or (list, index)."""
     out = _hlc_slots(hlc)
     for pi in (llc.pi_left, llc.pi_right, llc.pi_offset):
         out += [(pi, "integral"), (pi, "saturated")]
@@ -172,6 +179,57 @@ def _slots(hlc: Any, llc: Any, enc: Any, est: Any) -> list[tuple[Any, Any]]:
                                      "count_r")]
     out += [(est, name) for name in ("x", "y", "theta", "_ox", "_oy", "_oth")]
     return out
+
+
+def _attributes(obj: Any) -> list[str]:
+    names: list[str] = []
+    for cls in type(obj).__mro__:
+        slots = cls.__dict__.get("__slots__", ())
+        names += [slots] if isinstance(slots, str) else list(slots)
+    return names + sorted(getattr(obj, "__dict__", {}))
+
+
+#: Attributes a sample does not read (what they set up is an input or traced otherwise):
+#: the sources of the inputs (``error_scale`` of ``_inv_es``), reset values, caches and
+#: state the trace replaces (the speed window's ring).
+_UNTRACED = {
+    "FuzzyTunedPD": {"error_scale", "rate_scale", "_alpha", "_centers0"},
+    "Fusion": {"error_scale"},
+    "FuzzyGainTuner": {"_cells_key", "_cells"},
+    "RecursiveLeastSquares": {"_theta0", "_p0"},
+    "WindowSpeed": {"_hist_l", "_hist_r", "_i", "_n", "_scale"},
+    "WheelEncoders": {"_k"},
+}
+#: The reference selector's trace reads only these (the trajectory is an input, the table).
+_SELECTOR_CONSTANTS = ("mode", "window", "heading_scale")
+
+
+def _constants(objects: list[Any], slots: list[tuple[Any, Any]]) -> str:
+    """The literal constants a trace holds: every number, flag, string and numeric table of
+    the traced objects that is not one of the ``slots`` (the inputs) or :data:`_UNTRACED`,
+    by class and name."""
+    inputs = {(id(c), key) for c, key in slots}
+    lists = {id(c) for c, _ in slots if isinstance(c, list)}
+    out = []
+    for obj in objects:
+        kind = type(obj).__name__
+        names = (_SELECTOR_CONSTANTS if isinstance(obj, ReferenceSelector)
+                 else _attributes(obj))
+        for name in names:
+            if ((id(obj), name) in inputs or name == "ops" or not hasattr(obj, name)
+                    or name in _UNTRACED.get(kind, ())):
+                continue
+            value = getattr(obj, name)
+            if isinstance(value, np.ndarray):
+                value = hashlib.sha256(np.ascontiguousarray(value).tobytes()).hexdigest()
+            elif isinstance(value, (list, tuple)):
+                if id(value) in lists:
+                    continue
+                value = repr([v.tolist() if isinstance(v, np.ndarray) else v for v in value])
+            elif not isinstance(value, (bool, int, float, str, type(None))):
+                continue                  # another object (walked itself) or settings
+            out.append(f"{kind}.{name}={value!r}")
+    return "\n".join(out)
 
 
 def _get(slot: tuple[Any, Any]) -> Any:
@@ -352,7 +410,7 @@ class CompiledLoop:
         self.nz = self._hist0 + 2 * self.window
         self.table = (None if self.selector is None
                       else np.ascontiguousarray(self.selector.window_table()))
-        key = self.key(config, held)
+        key = self.key(held)
         if key not in self._cache:
             self._cache[key] = self._load(key, held)
         self._lib, read, written = self._cache[key]
@@ -364,22 +422,31 @@ class CompiledLoop:
         self._z = np.zeros((self.lanes, self.nz))
         self._z_next = np.zeros(self.nz)
 
-    def key(self, config: Config, held: bool) -> str:
-        """What the trace depends on: the configuration, the model's step, the controller's
-        class and constants, the LLC's, the reference mode and window, ``held``."""
-        hlc = self.hlc.to_dict()
-        hlc.pop("centers", None)               # AFT-PD's centres: state, an input
-        if not isinstance(self.hlc, AFTPD):
-            hlc.pop("gains", None)             # a fixed PD's gains: state, an input
+    def key(self, held: bool) -> str:
+        """What the trace depends on: the classes and literal constants of the traced objects
+        (:func:`_constants`: not the state and the design parameters, which are inputs), the
+        model's step, the reference mode, ``held`` and the state layout."""
         mode = ("nearest" if self.selector is not None else
                 "timed" if self.timed is not None else "fixed")
-        window = self.selector.window if self.selector is not None else 0
-        scale = self.selector.heading_scale if self.selector is not None else 0.0
-        parts = [repr(config), type(self.hlc).__name__,
-                 json.dumps(hlc, sort_keys=True, default=str),
-                 json.dumps(self.llc.to_dict(), sort_keys=True), mode, str(window), repr(scale),
-                 str(bool(held)), _model_digest(self.model)]
+        objects = self._objects() + self._parts()
+        parts = [" ".join(type(o).__name__ for o in objects), _constants(objects, self._slots),
+                 mode, str(bool(held)), _model_digest(self.model), str(self.nz)]
         return "\n".join(parts)
+
+    def _parts(self) -> list[Any]:
+        """The traced objects that keep no ``ops`` of their own."""
+        parts: list[Any] = [self.speed, self.hlc.last, self.llc.last]
+        if self.hlc.fusion.tuner is not None:
+            parts.append(self.hlc.fusion.tuner)
+        if isinstance(self.hlc, AFTPD):
+            for loop in (self.hlc.loop_x, self.hlc.loop_y, self.hlc.loop_theta):
+                parts += [loop.tuner_p, loop.tuner_d]
+                for adapter in (loop.adapter_p, loop.adapter_d):
+                    if adapter is not None:
+                        parts += [adapter, adapter.rls]
+        if self.selector is not None:
+            parts.append(self.selector)
+        return parts
 
     def _load(self, key: str, held: bool) -> tuple[_Library, list[int], list[int]]:
         """The compiled trace of ``key``: from the disk cache (keyed also by the package's
