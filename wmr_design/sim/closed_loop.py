@@ -296,7 +296,8 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     k_fusion = _NAN
     core = loop_core(hlc, llc, plant, enc, est, enc_l, enc_r)
     segments = None
-    if compiled and hlc is not None and plant.compiled and traceable(hlc, llc, enc):
+    if (compiled and hlc is not None and plant.compiled and plant.model is not None
+            and traceable(hlc, llc, enc)):
         segments = CompiledLoop(config, hlc, llc, enc, est, reference, plant, batch,
                                 hlc_every > 1)
         segments.prepare(n_steps, (np.arange(n_steps) % hlc_every == 0), pert)
