@@ -10,8 +10,27 @@ run seed), so the same S gives bit-identical runs wherever they execute: in this
 on the embedded ``LocalCluster`` or on the workers of a remote scheduler, given the same
 package, compiler and libm.
 
-Each run is the scalar closed loop (:func:`wmr_design.sim.closed_loop.simulate`) on the
-default path (:func:`.scenario.default_trajectory`), the Table 8 metrics of eq 5.  The
+Each run is the closed loop on the default path (:func:`.scenario.default_trajectory`),
+the Table 8 metrics of eq 5, on one of two paths:
+
+- scalar (:func:`one_run`): :func:`wmr_design.sim.closed_loop.simulate`, one run at a
+  time.  AFT-PD (its LS-adapted tuners), NMPC, the on-line PSO-PD, Kanayama, pure
+  pursuit and the speed-corrected PD (no batch form, see
+  :func:`wmr_design.sim.closed_loop.check_batch`) always run here;
+- batched (:func:`lane_runs`): the fixed-gain controllers (:data:`BATCHED`: fixed-pd and
+  the off-line pso-pd) run a chunk of n runs as the n lanes of one
+  :func:`wmr_design.sim.closed_loop.simulate_batch` on numpy arrays, when the chunk has
+  at least :data:`MIN_LANES` runs (:func:`plan_chunks`; fewer lanes are no faster than
+  the scalar loop).  Lane i steps the plant drawn from its run seed (a column of the
+  batched plant's (n_p, n) parameters), its camera draws from its own generator what the
+  scalar camera of that seed draws and its case C perturbation is that seed's; the
+  runtime classes are the same, on :data:`wmr_design.runtime.ops.ARRAY`, whose operations
+  give the scalar ones' numbers elementwise.  So lane i is the scalar run of its seed:
+  every metric agrees to 1e-9 (``tests/montecarlo_lanes_test.py`` checks the realistic
+  preset in cases A and C), and the JSON is the same whichever path ran.
+
+The seed -> run mapping, the rows and their order do not depend on the path or the
+chunks; a Dask task carries one chunk (``chunk`` runs).  The
 summary gives, for each metric, the mean, the sample standard deviation, the 95 %
 confidence interval of the mean (Student's t with n - 1 degrees of freedom), the
 minimum and the maximum.
@@ -48,12 +67,18 @@ import numpy as np
 from ..config import Config, PlantSettings
 from .scenario import ExperimentError, tracking_controller_name
 
-__all__ = ["METRICS", "MonteCarloResult", "run_montecarlo", "run_seeds", "one_run", "summarise",
+__all__ = ["METRICS", "BATCHED", "MIN_LANES", "MAX_LANES", "MonteCarloResult",
+           "run_montecarlo", "run_seeds", "one_run", "lane_runs", "plan_chunks", "summarise",
            "flat_rows"]
 
 #: The metrics of a run (each with ``ame`` and ``rmse``).
 METRICS = ("e_x", "e_y", "e_theta")
 _STATS = ("ame", "rmse")
+#: The controllers with a batched form (fixed gains; PSO-PD off line).
+BATCHED = ("fixed-pd", "pso-pd")
+#: The fewest lanes for which the batched path beats the scalar loop, and the chunk the
+#: automatic plan stops at (``benchmarks/montecarlo_scaling.py`` measures both).
+MIN_LANES, MAX_LANES = 4, 32
 
 
 def run_seeds(seed: int, runs: int) -> list[int]:
@@ -110,9 +135,101 @@ def one_run(config: Config, controller: str, case: str, run_seed: int,
             "reached_goal": bool(m.reached_goal), "params": params}
 
 
+def lane_runs(config: Config, controller: str, case: str, run_seeds: Sequence[int],
+              pso_gains: Any = None, duration: float | None = None) -> list[dict[str, Any]]:
+    """The runs of ``run_seeds`` as the lanes of one batched loop: equal, row for row, to
+    ``[one_run(config, controller, case, s, ...) for s in run_seeds]`` (see the module
+    docstring).
+
+    Raises
+    ------
+    ExperimentError
+        ``controller`` has no batched form (not one of :data:`BATCHED`).
+    """
+    from ..models.realistic import draw_parameters
+    from ..sim.closed_loop import plant_for, simulate_batch
+    from ..sim.disturbances import stream
+    from ..sim.result import SimulationResult
+    from .scenario import make_controller
+
+    name = tracking_controller_name(controller)
+    if name not in BATCHED:
+        raise ExperimentError(f"controller {name!r} has no batched form (batched: "
+                              f"{', '.join(BATCHED)}); run it with one_run")
+    seeds = [int(s) for s in run_seeds]
+    n = len(seeds)
+    if n < 1:
+        return []
+    trajectory = _trajectory(config)
+    payload = case == "B"
+    plant = plant_for(config, payload=payload, batch=n)
+    drawn: list[dict[str, float]] = [{} for _ in seeds]
+    if not config.plant.ideal:
+        drawn = [draw_parameters(config, stream(s, "plant")) for s in seeds]
+        plant = plant.with_params(np.column_stack(
+            [plant.model.params(payload=payload, values=d) for d in drawn]))
+    one = make_controller(name, config, pso_gains=pso_gains, trajectory=trajectory)
+    gains = np.tile([one.pd_x.kp, one.pd_x.kd, one.pd_y.kp, one.pd_y.kd, one.pd_theta.kp,
+                     one.pd_theta.kd], (n, 1))
+    ctrl = type(one).from_config(config, gains=gains, batch=n)
+    rec = simulate_batch(config, trajectory, ctrl, case=case, seed=seeds, duration=duration,
+                         plant=plant)
+    path = _path(trajectory)
+    rows = []
+    for i, (s, params) in enumerate(zip(seeds, drawn)):
+        lane = {k: (v if k == "t" else v[i]) for k, v in rec.series.items()}
+        m = SimulationResult(**lane, gains={k: v[i] for k, v in rec.gains.items()}, path=path,
+                             controller=name, case=case, seed=s,
+                             goal_tolerance=config.sim.goal_tolerance,
+                             path_tolerance=config.sim.path_tolerance).metrics
+        rows.append({"seed": s, **{k: getattr(m, k).to_dict() for k in METRICS},
+                     "reached_goal": bool(m.reached_goal), "params": params})
+    return rows
+
+
+def _path(trajectory: Any) -> Any:
+    from ..sim.closed_loop import path_vertices
+
+    return path_vertices(trajectory)
+
+
 def _runs_task(config: Config, controller: str, case: str, seeds: Sequence[int],
-               pso_gains: Any, duration: float | None) -> list[dict[str, Any]]:
+               pso_gains: Any, duration: float | None,
+               batched: bool = False) -> list[dict[str, Any]]:
+    if batched:
+        return lane_runs(config, controller, case, seeds, pso_gains, duration)
     return [one_run(config, controller, case, s, pso_gains, duration) for s in seeds]
+
+
+def plan_chunks(controller: str, runs: int, workers: int, chunk: int | None = None,
+                batch: bool | None = None) -> tuple[int, bool]:
+    """``(chunk, batched)``: runs per Dask task and whether a task runs them batched.
+
+    Parameters
+    ----------
+    controller : str
+        Registry name.
+    runs, workers : int
+        Runs of the study and the workers they share.
+    chunk : int, optional
+        Runs per task (default: batched, ``min(MAX_LANES, ceil(runs / workers))`` so every
+        worker gets a chunk; scalar, 1).
+    batch : bool, optional
+        Force the path (True refuses a controller without a batched form); default
+        batched for :data:`BATCHED` controllers when the chunk has >= :data:`MIN_LANES`
+        runs.
+    """
+    name = tracking_controller_name(controller)
+    if batch and name not in BATCHED:
+        raise ExperimentError(f"batch: controller {name!r} has no batched form (batched: "
+                              f"{', '.join(BATCHED)})")
+    can = name in BATCHED and batch is not False
+    if chunk is None:
+        lanes = min(MAX_LANES, -(-int(runs) // max(1, int(workers))))
+        if can and (batch or lanes >= MIN_LANES):
+            return lanes, True
+        return 1, False
+    return chunk, bool(can and (batch or chunk >= MIN_LANES))
 
 
 def _interval(values: np.ndarray) -> dict[str, Any]:
@@ -272,11 +389,25 @@ def _distributed(tasks: list[tuple[Any, ...]], bar: Any, scheduler: Any, workers
             cluster.close()
 
 
+def _n_workers(scheduler: Any, workers: int | None) -> int:
+    """The workers a study's chunks are shared by: 1 in this process, the embedded
+    cluster's, or those of the scheduler of a Client passed in (an address: the local
+    cores, a guess; pass ``chunk`` to choose)."""
+    if scheduler == "serial":
+        return 1
+    if hasattr(scheduler, "nthreads"):
+        try:
+            return max(1, sum(scheduler.nthreads().values()))
+        except Exception:            # a client that cannot answer: plan for the local cores
+            pass
+    return workers or os.cpu_count() or 1
+
+
 def run_montecarlo(config: Config, controller: str, case: str, runs: int, seed: int = 0,
                    scheduler: Any = None, *, workers: int | None = None,
                    pso_gains: Any = None, duration: float | None = None,
-                   chunk: int = 1, progress: bool = True,
-                   connect_timeout: float = 30.0) -> MonteCarloResult:
+                   chunk: int | None = None, batch: bool | None = None,
+                   progress: bool = True, connect_timeout: float = 30.0) -> MonteCarloResult:
     """Run a Monte-Carlo study of ``controller`` on ``case`` (see the module docstring).
 
     Parameters
@@ -302,9 +433,15 @@ def run_montecarlo(config: Config, controller: str, case: str, runs: int, seed: 
         PSO-PD's gains (default: :func:`.pso_tuning.tuned_gains` of the nominal plant).
     duration : float, optional
         Simulated time of each run [s] (default: the trajectory's plus settling).
-    chunk : int
+    chunk : int, optional
         Runs per Dask task (more amortises the task overhead; 1 gives the finest
-        progress and load balance; runs last seconds each).
+        progress and load balance; runs last seconds each).  Default
+        (:func:`plan_chunks`): a chunk of lanes per worker (at most :data:`MAX_LANES`)
+        for the batched controllers, else 1.
+    batch : bool, optional
+        Run the chunks of a fixed-gain controller batched (True) or scalar (False);
+        default batched when a chunk has at least :data:`MIN_LANES` runs.  The rows are
+        the same either way (module docstring).
     progress : bool
         A progress bar on stderr.
     connect_timeout : float
@@ -317,7 +454,8 @@ def run_montecarlo(config: Config, controller: str, case: str, runs: int, seed: 
     from tqdm import tqdm
 
     name, case = _check(controller, case, runs)
-    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+    if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int)
+                              or chunk < 1):
         raise ExperimentError(f"chunk: expected an integer >= 1, got {chunk!r}")
     if (scheduler not in (None, "serial") and not hasattr(scheduler, "submit")
             and not str(scheduler).startswith(("tcp://", "tls://"))):
@@ -328,7 +466,8 @@ def run_montecarlo(config: Config, controller: str, case: str, runs: int, seed: 
 
         pso_gains = tuned_gains(dataclasses.replace(config, plant=PlantSettings()))
     seeds = run_seeds(seed, runs)
-    tasks = [(config, name, case, seeds[i:i + chunk], pso_gains, duration)
+    chunk, batched = plan_chunks(name, runs, _n_workers(scheduler, workers), chunk, batch)
+    tasks = [(config, name, case, seeds[i:i + chunk], pso_gains, duration, batched)
              for i in range(0, runs, chunk)]
     with tqdm(total=runs, desc=f"montecarlo {name} {case}", unit="run", file=sys.stderr,
               disable=not progress) as bar:

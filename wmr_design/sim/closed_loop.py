@@ -26,7 +26,13 @@ of PD gains): ``run_loop(..., batch=n)`` with a controller made with ``batch=n``
 same runtime or sensor class on arrays of n (:mod:`wmr_design.runtime.ops`), the
 plant steps the n robots in one compiled call, and every candidate sees the camera
 noise of the seed, so candidate i's run equals the scalar run with its gains (a
-property test checks 1e-9).  The regular samples run :func:`loop_core` as one compiled
+property test checks 1e-9).  A Monte-Carlo chunk gives each candidate (lane) its own run
+instead: ``plant=plant_for(cfg, payload, n).with_params(P)`` with P of shape (n_p, n), one
+drawn parameter vector per lane, and ``seed=[s_0, ..., s_{n-1}]``, one seed per lane:
+lane i's camera draws from ``stream(s_i, "camera")`` what the scalar camera of seed s_i
+draws, and case C's perturbation is (n_steps, n), lane i's that of seed s_i
+(:func:`lane_seeds`, :func:`path_run`), so lane i equals the scalar run of seed s_i with
+its plant (``tests/sim_lanes_test.py``).  The regular samples run :func:`loop_core` as one compiled
 call, traced once from the same objects on CasADi symbols (:mod:`.traced`);
 ``compile_batch=False`` keeps every sample on numpy.  What the batch cannot model is refused by name
 (:func:`check_batch`).  :func:`simulate_batch` is :func:`simulate` for a batch.
@@ -36,6 +42,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,7 +61,7 @@ from .sensors import OverheadCamera
 
 __all__ = ["LoopRecord", "run_loop", "simulate", "simulate_batch", "simulate_step",
            "path_vertices", "path_run", "make_llc", "check_batch", "SimulationError",
-           "plant_for", "model_for"]
+           "plant_for", "model_for", "lane_seeds"]
 
 _NAN = float("nan")
 
@@ -166,11 +173,39 @@ def loop_core(hlc: Any, llc: Any, plant: Any, enc: Any, est: Any, enc_l: int = 3
     return core
 
 
+def lane_seeds(seed: int | Sequence[int], batch: int | None) -> int | list[int]:
+    """``seed`` as an int, or with ``batch=n`` and a sequence as a list of n ints (one per
+    lane); raises :class:`SimulationError` for a sequence of another length or without a
+    batch."""
+    if isinstance(seed, (int, np.integer)):
+        return int(seed)
+    seeds = [int(s) for s in seed]
+    if batch is None or len(seeds) != batch:
+        raise SimulationError(f"seed: a sequence of {len(seeds)} seeds (one per lane) needs "
+                              f"batch={len(seeds)}, the loop runs batch={batch!r}")
+    return seeds
+
+
+def _perturbation_rows(perturbation: np.ndarray | None, n_steps: int,
+                       batch: int | None) -> list[Any]:
+    """Case C's perturbation sample by sample: floats, or rows of n (one per lane)."""
+    if perturbation is None:
+        return [0.0] * n_steps
+    p = np.asarray(perturbation, float)
+    if p.ndim == 2 and (batch is None or p.shape[1] != batch):
+        raise SimulationError(f"perturbation: expected (n_steps, {batch}) for a batch of "
+                              f"{batch}, got shape {p.shape}")
+    if p.shape[0] < n_steps:
+        raise SimulationError(f"perturbation: expected {n_steps} samples, got {p.shape[0]}")
+    return p.tolist() if p.ndim == 1 else list(p)
+
+
 def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
              hlc: Any = None, reference: Any = None, command: tuple[float, float] = (0.0, 0.0),
              llc: Any = None, payload: bool = False, perturbation: np.ndarray | None = None,
-             seed: int = 0, arena: Arena | None = None, plant: Plant | None = None,
-             batch: int | None = None, compile_batch: bool = True) -> LoopRecord:
+             seed: int | Sequence[int] = 0, arena: Arena | None = None,
+             plant: Plant | None = None, batch: int | None = None,
+             compile_batch: bool = True) -> LoopRecord:
     """Run the closed loop for ``n_steps`` samples of T_s (of n candidates with ``batch=n``).
 
     Parameters
@@ -193,15 +228,18 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     payload : bool
         Case B: the model carries the payload.
     perturbation : ndarray, optional
-        Added to omega_c at each sample (case C).
-    seed : int
-        Seed of the camera noise.
+        Added to omega_c at each sample (case C): (n_steps,), or with ``batch=n``
+        (n_steps, n), column i candidate i's.
+    seed : int or sequence of int
+        Seed of the camera noise; with ``batch=n`` a sequence of n seeds gives each
+        candidate its own (candidate i's that of the scalar run of seed i).
     arena : Arena, optional
         The floor the camera image spans (default: the paper's 3.0 m x 2.4 m).
     plant : Plant, optional
         The plant to step (default :func:`plant_for` ``(config, payload, batch)``), e.g.
-        one of a Monte-Carlo run's drawn parameters; its ``model`` gives the initial state
-        and the states the encoders count.
+        one of a Monte-Carlo run's drawn parameters (with a batch, one column of
+        parameters per candidate: :meth:`Plant.with_params`); its ``model`` gives the
+        initial state and the states the encoders count.
     batch : int, optional
         Run n candidates at once (see the module docstring); ``hlc`` (and ``llc``, if
         given) made with the same ``batch``, ``reference`` a ``Reference`` or a
@@ -236,21 +274,22 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     model = plant.model
     enc_l, enc_r = (3, 4) if model is None else model.encoder_states
     llc = make_llc(config, batch=batch) if llc is None else llc
+    seeds = lane_seeds(seed, batch)       # one seed, or one per lane
+    rng = (stream(seeds, "camera") if isinstance(seeds, int)
+           else [stream(s, "camera") for s in seeds])
     cam: PixelCamera | OverheadCamera
-    if config.camera.model == "pixels":
-        cam = PixelCamera(config, arena or Arena(), stream(seed, "camera"), dt)
+    if config.camera.model == "pixels" and isinstance(rng, np.random.Generator):  # scalar only
+        cam = PixelCamera(config, arena or Arena(), rng, dt)
     else:
-        cam = OverheadCamera(config.camera, arena or Arena(), config.markings,
-                             stream(seed, "camera"), dt, batch)
+        cam = OverheadCamera(config.camera, arena or Arena(), config.markings, rng, dt, batch)
     enc = make_encoders(config.encoder, dt, config.llc.arithmetic, batch)
-    x0 = (np.array([start[0], start[1], start[2], 0.0, 0.0, 0.0, 0.0]) if model is None
-          else model.initial_state(*start))
+    x0 = plant.initial_state(*start)
+    state = x0
     if batch is None:
-        state = x0
         x, y, th = start
     else:
-        state = np.repeat(np.asarray(x0, dtype=float)[:, None], batch, axis=1)
         x, y, th = state[0], state[1], state[2]
+        x0 = x0[:, 0]
     first = cam.measure(x, y, th)
     if first is None:
         raise SimulationError(f"the camera does not find the robot at its start {start}")
@@ -260,9 +299,7 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     pending: deque[Any] = deque()
     selector = reference if isinstance(reference, ReferenceSelector) else None
     fixed_ref = reference if selector is None else None
-    pert = [0.0] * n_steps if perturbation is None else np.asarray(perturbation, float).tolist()
-    if len(pert) < n_steps:
-        raise SimulationError(f"perturbation: expected {n_steps} samples, got {len(pert)}")
+    pert = _perturbation_rows(perturbation, n_steps, batch)
 
     names = ("t", "x", "y", "theta", "x_hat", "y_hat", "theta_hat", "x_d", "y_d", "theta_d",
              "omega_l", "omega_r", "n_l", "n_r", "pwm_l", "pwm_r", "v", "omega", "k")
@@ -362,27 +399,37 @@ def path_vertices(trajectory: Any) -> np.ndarray:
     return np.vstack([xy[0], xy[1:-1][turn], xy[-1]])
 
 
-def path_run(config: Config, trajectory: Any, case: str = "A", seed: int | None = None,
+def path_run(config: Config, trajectory: Any, case: str = "A",
+             seed: int | Sequence[int] | None = None,
              start: tuple[float, float, float] | None = None,
              duration: float | None = None
-             ) -> tuple[str, int, tuple[Any, ...], int, np.ndarray | None]:
+             ) -> tuple[str, Any, tuple[Any, ...], int, np.ndarray | None]:
     """The set-up of a path run, shared by :func:`simulate` and :func:`simulate_batch`.
 
     Returns ``(case, seed, start, n_steps, perturbation)``: the checked case, the
     seed (default ``config.disturbance.seed``), the start pose (default the first
     way-point), the number of T_s samples (default duration: the trajectory's plus
     ``config.sim.settle_time``) and case C's perturbation of omega_c (None otherwise).
+    With a sequence of n seeds (one per lane of a batch) the seed comes back as a list
+    and the perturbation as (n_steps, n), column i that of seed i.
     """
     case = check_case(case)
-    seed = config.disturbance.seed if seed is None else int(seed)
+    if seed is None:
+        seed = config.disturbance.seed
+    seed = int(seed) if isinstance(seed, (int, np.integer)) else [int(s) for s in seed]
     dt = config.llc.sample_time
     if start is None:
         start = (float(trajectory.x[0]), float(trajectory.y[0]), float(trajectory.theta[0]))
     if duration is None:
         duration = float(trajectory.t[-1] - trajectory.t[0]) + config.sim.settle_time
     n_steps = int(round(duration / dt)) + 1
-    perturbation = (angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
-                    if case == "C" else None)
+    perturbation = None
+    if case == "C":
+        perturbation = (
+            angular_perturbation(config.disturbance, n_steps, dt, stream(seed, "case C"))
+            if isinstance(seed, int) else
+            np.stack([angular_perturbation(config.disturbance, n_steps, dt, stream(s, "case C"))
+                      for s in seed], axis=1))
     return case, seed, start, n_steps, perturbation
 
 
@@ -432,11 +479,18 @@ def simulate(config: Config, trajectory: Any, controller: Any, *, case: str = "A
 
 
 def simulate_batch(config: Config, trajectory: Any, controller: Any, *, case: str = "A",
-                   seed: int | None = None, start: tuple[float, float, float] | None = None,
-                   duration: float | None = None, arena: Arena | None = None) -> LoopRecord:
+                   seed: int | Sequence[int] | None = None,
+                   start: tuple[float, float, float] | None = None,
+                   duration: float | None = None, arena: Arena | None = None,
+                   plant: Plant | None = None) -> LoopRecord:
     """:func:`simulate` for a batch of candidates: ``controller`` made with ``batch=n``
     (``PSOPD.from_config(cfg, gains=G, batch=n)``); returns the raw :class:`LoopRecord`,
-    series of shape (n, n_steps) (``t`` of n_steps)."""
+    series of shape (n, n_steps) (``t`` of n_steps).
+
+    ``seed``: one seed for every candidate, or n seeds, one per lane (camera noise and
+    case C perturbation of lane i those of seed i); ``plant``: as for :func:`run_loop`
+    (e.g. ``plant_for(config, case == "B", n).with_params(P)``, one drawn plant per lane).
+    """
     n = getattr(controller, "batch", None)
     if n is None:
         raise SimulationError(f"controller: {getattr(controller, 'kind', controller)!r} is not a "
@@ -447,7 +501,7 @@ def simulate_batch(config: Config, trajectory: Any, controller: Any, *, case: st
     controller.reset()
     return run_loop(config, start, n_steps, hlc=controller, reference=selector,
                     payload=case == "B", perturbation=perturbation, seed=seed, arena=arena,
-                    batch=n)
+                    batch=n, plant=plant)
 
 
 def simulate_step(config: Config, controller: Any, *, angle: float | None = None,

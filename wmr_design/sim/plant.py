@@ -5,12 +5,15 @@ matters.  :class:`Plant` uses the model's compiled ctypes fast path
 (:class:`wmr_design.models.compiled.FastStepper`) when a C compiler exists and the
 CasADi Function otherwise; with ``batch=n`` it steps n robots at once (the step
 mapped over the candidates, one compiled call per sample: the same machine code per
-candidate as the single robot's, so the same numbers); :func:`open_loop` steps a plant
-through an input sequence (used by the benchmark against python-control).
+candidate as the single robot's, so the same numbers), all with one parameter vector or
+each with its own (an (n_p, n) matrix, one column per candidate: a Monte-Carlo chunk's
+drawn plants, :meth:`Plant.with_params`); :func:`open_loop` steps a plant through an
+input sequence (used by the benchmark against python-control).
 """
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import casadi as ca
@@ -30,7 +33,9 @@ class Plant:
     step : casadi.Function
         ``step(x, u, p) -> x_next`` (for the robot: ``robot_model(cfg).step``).
     params : array_like
-        Parameter vector held for the whole run (the robot's payload, case B).
+        Parameter vector held for the whole run (the robot's payload, case B); with
+        ``batch=n`` either one vector for every candidate or an (n_p, n) matrix, column i
+        candidate i's (its own drawn plant).
     compiled : bool
         Use the compiled fast path (default); False calls the CasADi Function.
     batch : int, optional
@@ -46,7 +51,6 @@ class Plant:
         self.model = model
         self.function = step
         self.batch = batch
-        p = np.asarray(params, dtype=float).ravel()
         if batch is not None:
             n = int(batch)
             nx, nu, npar = step.size1_in(0), step.size1_in(1), step.size1_in(2)
@@ -56,14 +60,62 @@ class Plant:
             step = ca.Function(f"{step.name()}_batch{n}", [xs, us, ps],
                                [ca.reshape(out, nx * n, 1)])
             self._nx = nx
-            p = np.tile(p, n)
-        self.params = p
+            self._np = npar
+        self.params = self._checked(params)
         self._step = step
         self._fast = FastStepper(step) if compiled else None
         self.compiled = bool(self._fast is not None and self._fast.compiled)
         if batch is not None:
             self._xs = np.empty((int(batch), self._nx))     # candidate-major, as CasADi's
             self._us = np.empty((int(batch), step.size1_in(1) // int(batch)))
+
+    def _checked(self, params: ArrayLike) -> np.ndarray:
+        """The flat parameter vector the step takes: p, or with a batch the n columns of an
+        (n_p, n) matrix one after the other (one vector given: repeated n times)."""
+        p = np.asarray(params, dtype=float)
+        if self.batch is None:
+            return p.ravel()
+        n, npar = int(self.batch), self._np
+        if p.ndim == 2 and p.shape == (npar, n):
+            return np.ascontiguousarray(p.T).ravel()
+        if p.ndim <= 1 and p.size == npar:
+            return np.tile(p.ravel(), n)
+        raise ValueError(f"params: expected {npar} values or an ({npar}, {n}) matrix "
+                         f"(one column per candidate), got shape {p.shape}")
+
+    def with_params(self, params: ArrayLike) -> Plant:
+        """This plant with other parameters: a copy that shares the (compiled) step.
+
+        Parameters
+        ----------
+        params : array_like
+            As for the constructor: one vector, or with ``batch=n`` an (n_p, n) matrix
+            (column i candidate i's).
+
+        Returns
+        -------
+        Plant
+        """
+        out = copy.copy(self)
+        out.params = self._checked(params)
+        if self.batch is not None:         # its own buffers
+            out._xs, out._us = np.empty_like(self._xs), np.empty_like(self._us)
+        return out
+
+    def lane_params(self) -> np.ndarray:
+        """The parameters as stepped: p (n_p,), or with a batch the (n_p, n) matrix."""
+        if self.batch is None:
+            return self.params.copy()
+        return self.params.reshape(int(self.batch), self._np).T.copy()
+
+    def initial_state(self, x: float, y: float, theta: float) -> np.ndarray:
+        """The model's state at rest at pose (x, y, theta) (the ideal robot's without a
+        model); with a batch an (n_x, n) matrix, the same column for every candidate."""
+        x0 = (np.array([x, y, theta, 0.0, 0.0, 0.0, 0.0]) if self.model is None
+              else np.asarray(self.model.initial_state(x, y, theta), dtype=float))
+        if self.batch is None:
+            return x0
+        return np.repeat(x0[:, None], int(self.batch), axis=1)
 
     def __call__(self, x: Any, u: Any) -> np.ndarray:
         """One step from state ``x`` with input ``u`` held; returns the next state."""

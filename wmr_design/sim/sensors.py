@@ -16,8 +16,11 @@ These classes model what those sensors report, not the true state:
 The HLC's pose estimate from these (odometry, latency-compensated camera resets) is
 the robot PC's :class:`wmr_design.runtime.pose.PoseEstimator`, and the MCU's speed
 estimators are :mod:`wmr_design.runtime.speed`'s.  With ``batch=n`` the camera and
-the encoders measure n candidates at once (arrays of n; the camera noise is drawn
-once per frame and shared, as every scalar run of the same seed sees it).
+the encoders measure n candidates at once (arrays of n).  The camera's noise is drawn
+once per frame and shared by every candidate (one generator: each candidate sees what
+the scalar run of that seed sees), or per candidate (a sequence of n generators, one
+per lane: lane i draws exactly what the scalar camera of generator i draws, the four
+centroid normals of each frame).
 
 All randomness comes from a :class:`numpy.random.Generator` passed in, so a seed
 fixes every measurement.
@@ -26,6 +29,7 @@ fixes every measurement.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -51,8 +55,10 @@ class OverheadCamera:
         The floor rectangle the image spans (default mapping, DESIGN.md).
     markings : Markings
         Offset of the green heading marker ahead of the red centroid marker.
-    rng : numpy.random.Generator
-        Source of the centroid noise.
+    rng : numpy.random.Generator or sequence of them
+        Source of the centroid noise; with ``batch=n`` a sequence of n generators gives
+        each candidate its own noise (candidate i's that of the scalar camera on
+        generator i).
     dt : float
         Simulation step [s]; frames are captured on the step nearest to k / fps
         and delivered ``round(latency / dt)`` steps later.
@@ -73,7 +79,8 @@ class OverheadCamera:
     """
 
     def __init__(self, camera: CameraSettings, arena: Arena, markings: Markings,
-                 rng: np.random.Generator, dt: float, batch: int | None = None) -> None:
+                 rng: np.random.Generator | Sequence[np.random.Generator], dt: float,
+                 batch: int | None = None) -> None:
         period = 1.0 / camera.fps
         if period < dt:
             raise SensorError(f"camera frame period {period:g} s is shorter than the simulation "
@@ -87,7 +94,15 @@ class OverheadCamera:
         self.period = period
         self.dt = dt
         self.latency_steps = int(round(camera.latency / dt))
-        self._rng = rng
+        self._lanes: list[np.random.Generator] | None = None
+        if isinstance(rng, np.random.Generator):
+            self._rng = rng
+        else:
+            lanes = list(rng)
+            if batch is None or len(lanes) != batch:
+                raise SensorError(f"rng: one generator per candidate takes batch={len(lanes)}, "
+                                  f"got batch={batch!r}")
+            self._rng, self._lanes = lanes[0], lanes
         self.ops = ops_for(batch)
 
     def capture_steps(self, n_steps: int) -> np.ndarray:
@@ -108,7 +123,12 @@ class OverheadCamera:
         xp = self.ops
         gx = x + self.offset * xp.cos(theta)
         gy = y + self.offset * xp.sin(theta)
-        n = self._rng.normal(0.0, self.noise, 4) if self.noise > 0.0 else (0.0, 0.0, 0.0, 0.0)
+        n: Any = (0.0, 0.0, 0.0, 0.0)
+        if self.noise > 0.0:
+            if self._lanes is None:
+                n = self._rng.normal(0.0, self.noise, 4)
+            else:       # row j: centroid coordinate j of every lane, as each lane's draw
+                n = np.stack([g.normal(0.0, self.noise, 4) for g in self._lanes], axis=1)
         q = self.quantum
         ur = (xp.floor((x * self.sx + n[0]) / q) + 0.5) * q
         vr = (xp.floor(((self.height_m - y) * self.sy + n[1]) / q) + 0.5) * q
