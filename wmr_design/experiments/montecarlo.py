@@ -51,7 +51,6 @@ Examples
 
 from __future__ import annotations
 
-import copy
 import csv
 import dataclasses
 import math
@@ -124,8 +123,8 @@ def one_run(config: Config, controller: str, case: str, run_seed: int,
     params: dict[str, float] = {}
     if not config.plant.ideal:
         params = draw_parameters(config, stream(run_seed, "plant"))
-        plant = copy.copy(plant)      # shares the compiled step, carries its own p
-        plant.params = plant.model.params(payload=case == "B", values=params)
+        # shares the compiled step, carries its own p
+        plant = plant.with_params(plant.model.params(payload=case == "B", values=params))
     ctrl = make_controller(controller, config, pso_gains=pso_gains, trajectory=trajectory)
     res = simulate(config, trajectory, ctrl, case=case, seed=run_seed, duration=duration,
                    name=controller_label(controller), plant=plant)

@@ -51,6 +51,7 @@ class Plant:
         self.model = model
         self.function = step
         self.batch = batch
+        self._np = step.size1_in(2)
         if batch is not None:
             n = int(batch)
             nx, nu, npar = step.size1_in(0), step.size1_in(1), step.size1_in(2)
@@ -60,7 +61,6 @@ class Plant:
             step = ca.Function(f"{step.name()}_batch{n}", [xs, us, ps],
                                [ca.reshape(out, nx * n, 1)])
             self._nx = nx
-            self._np = npar
         self.params = self._checked(params)
         self._step = step
         self._fast = FastStepper(step) if compiled else None
@@ -73,9 +73,12 @@ class Plant:
         """The flat parameter vector the step takes: p, or with a batch the n columns of an
         (n_p, n) matrix one after the other (one vector given: repeated n times)."""
         p = np.asarray(params, dtype=float)
+        npar = self._np
         if self.batch is None:
+            if p.size != npar:
+                raise ValueError(f"params: expected {npar} values, got shape {p.shape}")
             return p.ravel()
-        n, npar = int(self.batch), self._np
+        n = int(self.batch)
         if p.ndim == 2 and p.shape == (npar, n):
             return np.ascontiguousarray(p.T).ravel()
         if p.ndim <= 1 and p.size == npar:
