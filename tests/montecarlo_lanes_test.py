@@ -42,6 +42,19 @@ def test_lanes_equal_the_scalar_runs_of_their_seeds_on_the_realistic_plant(contr
     assert len({r["params"]["wheel_radius_l"] for r in batched}) == len(seeds)
 
 
+def test_lanes_of_several_controllers_and_cases_equal_their_scalar_runs():
+    """One chunk for the fixed-gain studies of every case (the Monte-Carlo Table 8's)."""
+    cfg = load_preset("realistic")
+    seeds = run_seeds(4, 6)
+    controllers = ["fixed-pd", "pso-pd", "fixed-pd", "pso-pd", "pso-pd", "fixed-pd"]
+    cases = ["A", "B", "C", "A", "C", "B"]
+    batched = lane_runs(cfg, controllers, cases, seeds, PSO_GAINS, 1.0)
+    _assert_rows_equal(batched, [one_run(cfg, c, k, s, PSO_GAINS, 1.0)
+                                 for c, k, s in zip(controllers, cases, seeds)])
+    with pytest.raises(ExperimentError, match="one per lane"):
+        lane_runs(cfg, controllers[:2], "A", seeds, PSO_GAINS, 1.0)
+
+
 def test_the_ideal_plant_in_lanes_equals_its_scalar_runs():
     seeds = run_seeds(2, 4)
     _assert_rows_equal(lane_runs(Config(), "fixed-pd", "B", seeds, None, 1.0),
@@ -70,7 +83,7 @@ def test_the_study_json_is_the_same_whichever_path_ran():
 
 def test_the_plan_batches_fixed_gain_controllers_in_chunks_of_lanes():
     assert BATCHED == ("fixed-pd", "pso-pd")
-    assert plan_chunks("fixed-pd", 100, 2) == (min(MAX_LANES, 50), True)
+    assert plan_chunks("fixed-pd", 60, 2) == (min(MAX_LANES, 30), True)
     assert plan_chunks("pso-pd", 10_000, 4) == (MAX_LANES, True)
     assert plan_chunks("fixed-pd", 2 * MIN_LANES, 2) == (MIN_LANES, True)
     assert plan_chunks("fixed-pd", 2 * MIN_LANES - 2, 2) == (1, False)   # too few lanes

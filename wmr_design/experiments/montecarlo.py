@@ -77,7 +77,7 @@ _STATS = ("ame", "rmse")
 BATCHED = ("fixed-pd", "pso-pd")
 #: The fewest lanes for which the batched path beats the scalar loop, and the chunk the
 #: automatic plan stops at (``benchmarks/montecarlo_scaling.py`` measures both).
-MIN_LANES, MAX_LANES = 4, 32
+MIN_LANES, MAX_LANES = 6, 64
 
 
 def run_seeds(seed: int, runs: int) -> list[int]:
@@ -134,56 +134,88 @@ def one_run(config: Config, controller: str, case: str, run_seed: int,
             "reached_goal": bool(m.reached_goal), "params": params}
 
 
-def lane_runs(config: Config, controller: str, case: str, run_seeds: Sequence[int],
-              pso_gains: Any = None, duration: float | None = None) -> list[dict[str, Any]]:
+def lane_runs(config: Config, controller: str | Sequence[str], case: str | Sequence[str],
+              run_seeds: Sequence[int], pso_gains: Any = None,
+              duration: float | None = None) -> list[dict[str, Any]]:
     """The runs of ``run_seeds`` as the lanes of one batched loop: equal, row for row, to
     ``[one_run(config, controller, case, s, ...) for s in run_seeds]`` (see the module
     docstring).
 
+    ``controller`` and ``case`` are one for every lane, or sequences of one per lane (the
+    Monte-Carlo Table 8 runs its fixed-gain studies of every case in the same chunks): a
+    lane's case sets its payload (case B: a parameter of its plant) and its perturbation
+    (case C: its seed's; A and B add 0), its controller its gains (the off-line PSO-PD is
+    the fixed PD with PSO's gains).
+
     Raises
     ------
     ExperimentError
-        ``controller`` has no batched form (not one of :data:`BATCHED`).
+        A controller without a batched form (not one of :data:`BATCHED`), or sequences
+        of another length than ``run_seeds``.
     """
     from ..models.realistic import draw_parameters
-    from ..sim.closed_loop import plant_for, simulate_batch
-    from ..sim.disturbances import stream
+    from ..runtime.hlc import FixedPD
+    from ..runtime.reference import ReferenceSelector
+    from ..sim.closed_loop import path_run, plant_for, run_loop
+    from ..sim.disturbances import check_case, stream
     from ..sim.result import SimulationResult
     from .scenario import make_controller
 
-    name = tracking_controller_name(controller)
-    if name not in BATCHED:
-        raise ExperimentError(f"controller {name!r} has no batched form (batched: "
-                              f"{', '.join(BATCHED)}); run it with one_run")
     seeds = [int(s) for s in run_seeds]
     n = len(seeds)
+    names = [tracking_controller_name(c) for c in _per_lane(controller, n, "controller")]
+    cases = [check_case(c) for c in _per_lane(case, n, "case")]
+    for name in names:
+        if name not in BATCHED:
+            raise ExperimentError(f"controller {name!r} has no batched form (batched: "
+                                  f"{', '.join(BATCHED)}); run it with one_run")
     if n < 1:
         return []
     trajectory = _trajectory(config)
-    payload = case == "B"
-    plant = plant_for(config, payload=payload, batch=n)
+    plant = plant_for(config, batch=n)
+    model = plant.model
     drawn: list[dict[str, float]] = [{} for _ in seeds]
     if not config.plant.ideal:
         drawn = [draw_parameters(config, stream(s, "plant")) for s in seeds]
-        plant = plant.with_params(np.column_stack(
-            [plant.model.params(payload=payload, values=d) for d in drawn]))
-    one = make_controller(name, config, pso_gains=pso_gains, trajectory=trajectory)
-    gains = np.tile([one.pd_x.kp, one.pd_x.kd, one.pd_y.kp, one.pd_y.kd, one.pd_theta.kp,
-                     one.pd_theta.kd], (n, 1))
-    ctrl = type(one).from_config(config, gains=gains, batch=n)
-    rec = simulate_batch(config, trajectory, ctrl, case=case, seed=seeds, duration=duration,
-                         plant=plant)
+        columns = [model.params(payload=c == "B", values=d) for c, d in zip(cases, drawn)]
+    else:
+        columns = [model.params(payload=c == "B") for c in cases]
+    plant = plant.with_params(np.column_stack(columns))
+    gains = np.empty((n, 6))
+    for name in dict.fromkeys(names):
+        one = make_controller(name, config, pso_gains=pso_gains, trajectory=trajectory)
+        gains[[i for i, c in enumerate(names) if c == name]] = [
+            one.pd_x.kp, one.pd_x.kd, one.pd_y.kp, one.pd_y.kd, one.pd_theta.kp, one.pd_theta.kd]
+    cls = type(one) if len(set(names)) == 1 else FixedPD
+    ctrl = cls.from_config(config, gains=gains, batch=n)
+    _, _, start, n_steps, pert = path_run(config, trajectory, "C", seeds, None, duration)
+    perturbation = None
+    if "C" in cases and pert is not None:       # the other lanes add 0, as scalar A and B
+        perturbation = np.where([c == "C" for c in cases], pert, 0.0)
+    ctrl.reset()
+    rec = run_loop(config, start, n_steps, hlc=ctrl,
+                   reference=ReferenceSelector.from_config(trajectory, config, batch=n),
+                   perturbation=perturbation, seed=seeds, batch=n, plant=plant)
     path = _path(trajectory)
     rows = []
     for i, (s, params) in enumerate(zip(seeds, drawn)):
         lane = {k: (v if k == "t" else v[i]) for k, v in rec.series.items()}
         m = SimulationResult(**lane, gains={k: v[i] for k, v in rec.gains.items()}, path=path,
-                             controller=name, case=case, seed=s,
+                             controller=names[i], case=cases[i], seed=s,
                              goal_tolerance=config.sim.goal_tolerance,
                              path_tolerance=config.sim.path_tolerance).metrics
         rows.append({"seed": s, **{k: getattr(m, k).to_dict() for k in METRICS},
                      "reached_goal": bool(m.reached_goal), "params": params})
     return rows
+
+
+def _per_lane(value: str | Sequence[str], n: int, what: str) -> list[str]:
+    if isinstance(value, str):
+        return [value] * n
+    values = list(value)
+    if len(values) != n:
+        raise ExperimentError(f"{what}: expected one per lane ({n}), got {len(values)}")
+    return values
 
 
 def _path(trajectory: Any) -> Any:
