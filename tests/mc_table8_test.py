@@ -163,6 +163,39 @@ def test_a_small_real_table_equals_its_studies_run_alone():
     assert len(comps) == 6 and all(c["ci_verdict"] in mt.VERDICTS for c in comps)
 
 
+def _assert_same_studies(a, b):
+    assert list(a.studies) == list(b.studies)
+    for key, study in a.studies.items():
+        other = b.studies[key]
+        assert (study.controller, study.case, study.seed, study.plant) == \
+            (other.controller, other.case, other.seed, other.plant)
+        assert [(r["seed"], r["params"], r["reached_goal"]) for r in study.runs] == \
+            [(r["seed"], r["params"], r["reached_goal"]) for r in other.runs]
+        for ra, rb in zip(study.runs, other.runs):
+            for m in ("e_x", "e_y", "e_theta"):
+                for s in ("ame", "rmse"):
+                    assert ra[m][s] == pytest.approx(rb[m][s], rel=0, abs=1e-9), (key, m, s)
+
+
+def test_the_fixed_gain_rows_in_lanes_give_the_table_of_the_scalar_studies():
+    """The batched fixed-gain rows (every case in the same chunks) against every study on
+    the scalar path: the same table."""
+    cfg = load_preset("realistic")
+    rows = [mt.Row("Fixed PD", "fixed-pd"), mt.Row("PSO-PD", "pso-pd"), mt.Row("AFT-PD", "aft-pd")]
+    kw = dict(runs=2, seed=6, cases=("A", "B", "C"), scheduler="serial", duration=0.6,
+              pso_gains=((1.2, 0.04), (0.9, 0.02), (1.6, 0.05)))
+    lanes, size = mt._lane_plan(cfg, [(r, c) for r in rows for c in "ABC"], 2, 6, 1, None, None)
+    assert size == 12 and {c for c, _, _ in lanes} == {"fixed-pd", "pso-pd"}   # one chunk
+    batched = mt.mc_table8(cfg, rows, **kw)
+    scalar = mt.mc_table8(cfg, rows, batch=False, **kw)
+    _assert_same_studies(batched, scalar)
+    verdicts = [[(c["ci_verdict"], c["paired_verdict"]) for c in t.compare("AFT-PD", "PSO-PD")]
+                for t in (batched, scalar)]
+    assert verdicts[0] == verdicts[1]
+    assert [r["seed"] for r in batched.studies[("PSO-PD", "B")].runs] == \
+        [r["seed"] for r in batched.studies[("AFT-PD", "B")].runs]
+
+
 @pytest.mark.slow
 def test_the_table_on_one_local_cluster_equals_the_serial_one():
     cfg = load_preset("realistic")

@@ -6,6 +6,15 @@ on one case: N runs whose plants (drawn from ``config.plant``'s spreads, e.g. th
 the study's seed S.  Every row uses the same S, hence the same run seeds: run i of
 every controller meets the same plant and the same disturbances (common random numbers).
 
+The fixed-gain rows (fixed PD, the off-line PSO-PD, on the table's configuration) run
+their studies of every case together, as the lanes of batched loops
+(:func:`.montecarlo.lane_runs`, a controller and a case per lane; chunks of
+``ceil(lanes / workers)`` lanes, at most ``MAX_LANES``, queued on the cluster before the
+scalar studies), when the chunks have at least ``MIN_LANES`` lanes; the other rows, and
+every row with ``batch=False``, run :func:`.montecarlo.run_montecarlo` per study.  Lane i
+is the scalar run of its seed (1e-9 in every metric, ``tests/montecarlo_lanes_test.py``),
+so the table is the same whichever path ran.
+
 Verdicts compare AFT-PD with another controller on one metric (lower is better):
 
 - from the 95 % confidence intervals of the two means (:func:`ci_verdict`): "better"
@@ -41,7 +50,8 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from .montecarlo import METRICS, MonteCarloResult, run_montecarlo
+from .montecarlo import (BATCHED, MAX_LANES, METRICS, MIN_LANES, MonteCarloResult, cluster_workers,
+                         lane_runs, run_montecarlo, run_seeds, study_result)
 from .scenario import ExperimentError
 
 __all__ = ["STATS", "VERDICTS", "Row", "MCTable8Result", "ci_verdict", "paired_verdict",
@@ -219,7 +229,8 @@ class MCTable8Result:
 def mc_table8(config: Config, rows: Sequence[Row], *, runs: int, seed: int = 0,
               cases: Sequence[str] = ("A", "B", "C"), scheduler: Any = None,
               workers: int | None = None, pso_gains: Any = None,
-              duration: float | None = None, chunk: int = 1) -> MCTable8Result:
+              duration: float | None = None, chunk: int | None = None,
+              batch: bool | None = None) -> MCTable8Result:
     """Run the Monte-Carlo Table 8: a study of ``runs`` runs of seed ``seed`` per row and
     case, all on one cluster.
 
@@ -241,8 +252,12 @@ def mc_table8(config: Config, rows: Sequence[Row], *, runs: int, seed: int = 0,
         as :func:`.montecarlo.run_montecarlo`).
     duration : float, optional
         Simulated seconds per run (default: the path and settling).
-    chunk : int
-        Runs per Dask task.
+    chunk : int, optional
+        Runs per Dask task (default: as :func:`.montecarlo.run_montecarlo`; the batched
+        fixed-gain rows: their lanes shared by the workers, see the module docstring).
+    batch : bool, optional
+        False runs every study on the scalar path, True batches the fixed-gain rows
+        however few their lanes; the table is the same either way.
     """
     from concurrent.futures import ThreadPoolExecutor
 
@@ -262,22 +277,88 @@ def mc_table8(config: Config, rows: Sequence[Row], *, runs: int, seed: int = 0,
         row, case = job
         return run_montecarlo(row.config or config, row.controller, case, runs, seed, client,
                               pso_gains=pso_gains, duration=duration, chunk=chunk,
-                              progress=False)
+                              batch=batch, progress=False)
 
+    results: dict[tuple[Row, str], MonteCarloResult] = {}
+    laned: dict[tuple[Row, str], list[dict[str, Any]]] = {}
     if scheduler == "serial":
-        results = [study(job, "serial") for job in jobs]
+        lanes, size = _lane_plan(config, jobs, runs, seed, 1, chunk, batch)
+        for i in range(0, len(lanes), size):
+            _collect(laned, lanes[i:i + size],
+                     _lane_task(config, lanes[i:i + size], pso_gains, duration))
+        results.update(_studies(config, seed, laned))
+        for job in jobs:
+            if job not in results:
+                results[job] = study(job, "serial")
     else:
         cluster, client, own = _client(scheduler, workers)
         try:
-            with ThreadPoolExecutor(max_workers=len(jobs)) as pool:   # queue every study
-                results = list(pool.map(lambda job: study(job, client), jobs))
+            lanes, size = _lane_plan(config, jobs, runs, seed, cluster_workers(client, workers),
+                                     chunk, batch)
+            parts = [lanes[i:i + size] for i in range(0, len(lanes), size)]
+            futures = [client.submit(_lane_task, config, part, pso_gains, duration, pure=False)
+                       for part in parts]       # first: the workers start on the chunks
+            batched = {job for _, job, _ in lanes}
+            scalar = [job for job in jobs if job not in batched]
+            if scalar:
+                with ThreadPoolExecutor(max_workers=len(scalar)) as pool:  # queue every study
+                    results.update(zip(scalar, pool.map(lambda job: study(job, client),
+                                                        scalar)))
+            for part, rows_out in zip(parts, client.gather(futures)):
+                _collect(laned, part, rows_out)
+            results.update(_studies(config, seed, laned))
         finally:
             if own:
                 client.close()
             if cluster is not None:
                 cluster.close()
-    return MCTable8Result(studies={(r.label, case): res for (r, case), res in zip(jobs, results)},
+    return MCTable8Result(studies={(r.label, case): results[(r, case)] for r, case in jobs},
                           rows=tuple(rows), runs=int(runs), seed=int(seed), duration=duration)
+
+
+# a lane of the batched fixed-gain studies: (controller, (row, case), run seed)
+_Lane = tuple[str, tuple[Row, str], int]
+
+
+def _lane_plan(config: Config, jobs: list[tuple[Row, str]], runs: int, seed: int,
+               n_workers: int, chunk: int | None,
+               batch: bool | None) -> tuple[list[_Lane], int]:
+    """The lanes of the fixed-gain studies on the table's configuration, run order within
+    each study, and the lanes per chunk; no lanes when the chunks would be too small."""
+    from .scenario import tracking_controller_name
+
+    if batch is False:
+        return [], 1
+    seeds = run_seeds(seed, runs)
+    lanes = [(name, (row, case), s) for row, case in jobs
+             if (name := tracking_controller_name(row.controller)) in BATCHED
+             and (row.config is None or row.config == config) for s in seeds]
+    size = chunk or min(MAX_LANES, -(-len(lanes) // max(1, n_workers)))
+    if not lanes or (size < MIN_LANES and not batch):
+        return [], 1
+    return lanes, size
+
+
+def _lane_task(config: Config, lanes: list[_Lane], pso_gains: Any,
+               duration: float | None) -> list[dict[str, Any]]:
+    return lane_runs(config, [c for c, _, _ in lanes], [job[1] for _, job, _ in lanes],
+                     [s for _, _, s in lanes], pso_gains, duration)
+
+
+def _collect(studies: dict[tuple[Row, str], list[dict[str, Any]]], lanes: list[_Lane],
+             rows_out: list[dict[str, Any]]) -> None:
+    """Append a chunk's rows to their studies' (chunks taken in order: run order)."""
+    for (_, job, _), row in zip(lanes, rows_out):
+        studies.setdefault(job, []).append(row)
+
+
+def _studies(config: Config, seed: int, studies: dict[tuple[Row, str], list[dict[str, Any]]]
+             ) -> dict[tuple[Row, str], MonteCarloResult]:
+    from .scenario import tracking_controller_name
+
+    return {(row, case): study_result(config, tracking_controller_name(row.controller), case,
+                                      seed, rows_out)
+            for (row, case), rows_out in studies.items()}
 
 
 def _client(scheduler: Any, workers: int | None) -> tuple[Any, Any, bool]:

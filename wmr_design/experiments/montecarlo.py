@@ -68,7 +68,7 @@ from .scenario import ExperimentError, tracking_controller_name
 
 __all__ = ["METRICS", "BATCHED", "MIN_LANES", "MAX_LANES", "MonteCarloResult",
            "run_montecarlo", "run_seeds", "one_run", "lane_runs", "plan_chunks", "summarise",
-           "flat_rows"]
+           "flat_rows", "study_result", "cluster_workers"]
 
 #: The metrics of a run (each with ``ame`` and ``rmse``).
 METRICS = ("e_x", "e_y", "e_theta")
@@ -420,7 +420,7 @@ def _distributed(tasks: list[tuple[Any, ...]], bar: Any, scheduler: Any, workers
             cluster.close()
 
 
-def _n_workers(scheduler: Any, workers: int | None) -> int:
+def cluster_workers(scheduler: Any, workers: int | None) -> int:
     """The workers a study's chunks are shared by: 1 in this process, the embedded
     cluster's, or those of the scheduler of a Client passed in (an address: the local
     cores, a guess; pass ``chunk`` to choose)."""
@@ -497,7 +497,7 @@ def run_montecarlo(config: Config, controller: str, case: str, runs: int, seed: 
 
         pso_gains = tuned_gains(dataclasses.replace(config, plant=PlantSettings()))
     seeds = run_seeds(seed, runs)
-    chunk, batched = plan_chunks(name, runs, _n_workers(scheduler, workers), chunk, batch)
+    chunk, batched = plan_chunks(name, runs, cluster_workers(scheduler, workers), chunk, batch)
     tasks = [(config, name, case, seeds[i:i + chunk], pso_gains, duration, batched)
              for i in range(0, runs, chunk)]
     with tqdm(total=runs, desc=f"montecarlo {name} {case}", unit="run", file=sys.stderr,
@@ -506,7 +506,13 @@ def run_montecarlo(config: Config, controller: str, case: str, runs: int, seed: 
             parts = _serial(tasks, bar)
         else:
             parts = _distributed(tasks, bar, scheduler, workers, connect_timeout)
-    rows = [row for part in parts for row in part]
-    return MonteCarloResult(controller=name, case=case, seed=int(seed), runs=rows,
-                            summary=summarise(rows),
+    return study_result(config, name, case, seed, [row for part in parts for row in part])
+
+
+def study_result(config: Config, controller: str, case: str, seed: int,
+                 rows: list[dict[str, Any]]) -> MonteCarloResult:
+    """The :class:`MonteCarloResult` of a study's rows (in run order), whichever path and
+    chunks computed them."""
+    return MonteCarloResult(controller=tracking_controller_name(controller), case=case,
+                            seed=int(seed), runs=rows, summary=summarise(rows),
                             plant="ideal" if config.plant.ideal else "realistic")
