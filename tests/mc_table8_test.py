@@ -208,6 +208,16 @@ def test_the_table_on_one_local_cluster_equals_the_serial_one():
 
 
 @pytest.mark.slow
+def test_the_lanes_on_a_local_cluster_give_the_serial_scalar_table():
+    cfg = load_preset("realistic")
+    rows = [mt.Row("Fixed PD", "fixed-pd"), mt.Row("AFT-PD", "aft-pd")]
+    kw = dict(runs=3, seed=2, cases=("A", "C"), duration=0.3)
+    local = mt.mc_table8(cfg, rows, scheduler=None, workers=1, chunk=4, batch=True, **kw)
+    serial = mt.mc_table8(cfg, rows, scheduler="serial", batch=False, **kw)
+    _assert_same_studies(local, serial)
+
+
+@pytest.mark.slow
 def test_the_report_section_quick(tmp_path):
     from wmr_design.reports import build as rb
 

@@ -277,7 +277,8 @@ def mc_table8(config: Config, rows: Sequence[Row], *, runs: int, seed: int = 0,
         row, case = job
         return run_montecarlo(row.config or config, row.controller, case, runs, seed, client,
                               pso_gains=pso_gains, duration=duration, chunk=chunk,
-                              batch=batch, progress=False)
+                              batch=batch if row.controller in BATCHED else None,
+                              progress=False)
 
     results: dict[tuple[Row, str], MonteCarloResult] = {}
     laned: dict[tuple[Row, str], list[dict[str, Any]]] = {}
