@@ -157,6 +157,7 @@ def test_distributed_runs_equal_the_embedded_and_serial_ones():
                 pytest.fail("the dask scheduler and worker did not come up within 60 s")
             time.sleep(0.5)
         remote = _study(runs=2, scheduler=address)
+        remote_lanes = _study(runs=3, scheduler=address, chunk=3, batch=True)  # one task
     finally:
         worker.terminate()
         scheduler.terminate()
@@ -167,6 +168,12 @@ def test_distributed_runs_equal_the_embedded_and_serial_ones():
     assert remote.runs == serial.runs
     assert embedded.runs == serial.runs
     assert _study(runs=2, chunk=2).runs == serial.runs     # tasks of several runs
+    scalar = _study(runs=3, batch=False)                   # the lanes of one task, scalar
+    assert [r["seed"] for r in remote_lanes.runs] == [r["seed"] for r in scalar.runs]
+    for a, b in zip(remote_lanes.runs, scalar.runs):
+        assert a["params"] == b["params"] and a["reached_goal"] == b["reached_goal"]
+        for name in ("e_x", "e_y", "e_theta"):
+            assert a[name] == pytest.approx(b[name], rel=0, abs=1e-9)
 
 
 def test_a_client_passed_in_runs_several_studies_and_stays_open():
