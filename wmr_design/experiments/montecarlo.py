@@ -18,16 +18,23 @@ the Table 8 metrics of eq 5, on one of two paths:
   pursuit and the speed-corrected PD (no batch form, see
   :func:`wmr_design.sim.closed_loop.check_batch`) always run here;
 - batched (:func:`lane_runs`): the fixed-gain controllers (:data:`BATCHED`: fixed-pd and
-  the off-line pso-pd) run a chunk of n runs as the n lanes of one
-  :func:`wmr_design.sim.closed_loop.simulate_batch` on numpy arrays, when the chunk has
-  at least :data:`MIN_LANES` runs (:func:`plan_chunks`; fewer lanes are no faster than
-  the scalar loop).  Lane i steps the plant drawn from its run seed (a column of the
-  batched plant's (n_p, n) parameters), its camera draws from its own generator what the
-  scalar camera of that seed draws and its case C perturbation is that seed's; the
-  runtime classes are the same, on :data:`wmr_design.runtime.ops.ARRAY`, whose operations
-  give the scalar ones' numbers elementwise.  So lane i is the scalar run of its seed:
-  every metric agrees to 1e-9 (``tests/montecarlo_lanes_test.py`` checks the realistic
-  preset in cases A and C), and the JSON is the same whichever path ran.
+  the off-line pso-pd) run a chunk of n runs as the n lanes of one batched
+  :func:`wmr_design.sim.closed_loop.run_loop` (``batch=n``) on numpy arrays, when the
+  chunk has at least :data:`MIN_LANES` runs (:func:`plan_chunks`).  Why: the scalar loop
+  pays Python's cost per operation once per run, the batched loop once per chunk, so the
+  batch wins once a chunk has a few lanes (``benchmarks/montecarlo_scaling.py``, realistic
+  preset: as fast as the scalar loop at 4 lanes, 2x at 8, 5x at 64; the default chunk is
+  ``ceil(runs / workers)`` lanes, at most :data:`MAX_LANES`).
+
+Why the two paths agree: lane i steps the plant drawn from its run seed (column i of the
+batched plant's (n_p, n) parameters, the same compiled step mapped over the lanes), its
+camera draws from its own generator, ``stream(seed_i, "camera")``, what the scalar camera
+of that seed draws, and its case C perturbation is that seed's; the controller, the LLC,
+the encoders and the pose estimate are the same runtime classes on
+:data:`wmr_design.runtime.ops.ARRAY`, whose operations give the scalar ones' numbers
+elementwise.  So lane i is the scalar run of its seed: every metric agrees to 1e-9
+(``tests/montecarlo_lanes_test.py`` checks the realistic preset in cases A and C, several
+seeds; in practice to the last bit), and the JSON is the same whichever path ran.
 
 The seed -> run mapping, the rows and their order do not depend on the path or the
 chunks; a Dask task carries one chunk (``chunk`` runs).  The
