@@ -184,11 +184,11 @@ def test_a_sweep_of_aft_pd_design_parameters_runs_one_trace(l_traj, tmp_path, mo
         dataclasses.replace(fuzzy, position_error_scale=0.01, angle_rate_scale=0.7,
                             fusion_error_scale=0.02),
         None]
-    for k, fz in enumerate(variants):
-        hlc_cfg = dataclasses.replace(CFG.hlc, fuzzy=fz or fuzzy, least_squares=dataclasses.replace(
-            ls, reference_time_constant=0.1) if fz is None else ls)
-        cfg = dataclasses.replace(CFG, hlc=hlc_cfg)
-        runs = [_run(cfg, "aft-pd", lambda: ReferenceSelector.from_config(l_traj, cfg), 400,
+    for fz in variants:
+        target = dataclasses.replace(ls, reference_time_constant=0.1) if fz is None else ls
+        cfg = dataclasses.replace(CFG, hlc=dataclasses.replace(CFG.hlc, fuzzy=fz or fuzzy,
+                                                               least_squares=target))
+        runs = [_run(cfg, "aft-pd", lambda c=cfg: ReferenceSelector.from_config(l_traj, c), 400,
                      compiled) for compiled in (True, False)]
         _assert_same(*runs)
     assert len(calls) == 1
