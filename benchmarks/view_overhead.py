@@ -23,7 +23,8 @@ these conditions, in a rotating order:
   user, or on another machine, would spare the loop).
 
 From each run's ``summary.json``: the loop period (median, standard deviation = the HLC
-period jitter, 99th percentile) and the HLC step (median, 99th percentile); the CPU
+period jitter, median absolute deviation = a robust spread, 99th percentile) and the HLC
+step (median, 99th percentile); the CPU
 time deploy's process used per second of run (user + system, from ``wait4``, less its
 view process's), which counts what the view costs deploy itself whatever else loads the
 machine; and the CPU time of deploy's view process (:mod:`wmr_design.view.process`, where
@@ -35,9 +36,16 @@ the operator's screen, so ``2 pages`` adds the browser's own CPU to the view's;
 the repetitions with its spread (min - max), and each condition is also compared with the
 ``view`` run of the same repetition (the median of those ratios, "paired").
 
-Deploy runs with ``hardware/robot.toml``'s ``[deploy] realtime_priority`` (the loop's
-thread under ``SCHED_FIFO``, :mod:`wmr_design.deploy.realtime`); ``--realtime P`` sets
-another priority for every condition, ``--realtime 0`` the normal scheduler.
+The standard deviation of a 1 ms period is made by its few late samples (a few hundred of
+15000 carry most of it), so it moves by tens of percent between two runs of the same
+condition; the median absolute deviation shows the spread of the other samples.  Judge
+a condition by its paired figure over several repetitions.
+
+Deploy runs with ``hardware/robot.toml``'s ``[deploy] realtime_priority``
+(:mod:`wmr_design.deploy.realtime`: the loop's thread under ``SCHED_FIFO``, deploy's
+other Python threads one priority below, a short interpreter switch interval);
+``--realtime P`` sets another priority for every condition, ``--realtime 0`` the normal
+scheduler.
 
 Run: ``python3 benchmarks/view_overhead.py [--repeats 5] [--seconds 15] [--realtime 0]``
 (needs chromium, chromium-driver and selenium, as the browser tests do).
@@ -66,7 +74,8 @@ from virtual_support import read_line, start_virtual_robot, stop  # noqa: E402
 CONDITIONS = ("off", "view", "2 clients", "2 clients nice", "2 loads", "2 pages",
               "2 pages nice")
 METRICS = (("loop_period_median", "period median", 1e3), ("loop_period_std", "jitter (std)", 1e3),
-           ("loop_period_p99", "period p99", 1e3), ("hlc_step_median", "step median", 1e6),
+           ("loop_period_mad", "jitter (MAD)", 1e3), ("loop_period_p99", "period p99", 1e3),
+           ("hlc_step_median", "step median", 1e6),
            ("hlc_step_p99", "step p99", 1e6), ("cpu_share", "deploy CPU %", 100.0),
            ("view_cpu_share", "view proc CPU %", 100.0))
 

@@ -1,11 +1,13 @@
-"""deploy.realtime.RealtimePriority: SCHED_FIFO for the loop's thread, or a reason why not."""
+"""deploy.realtime.RealtimePriority: SCHED_FIFO for the loop's thread and, one priority
+below, its helper threads, a short switch interval, or a reason why not."""
 
 import os
+import sys
 import threading
 
 import pytest
 
-from wmr_design.deploy.realtime import RealtimePriority
+from wmr_design.deploy.realtime import SWITCH_INTERVAL, RealtimePriority
 
 fifo = pytest.mark.skipif(not hasattr(os, "sched_setscheduler"), reason="no sched_setscheduler")
 
@@ -21,9 +23,71 @@ def _can_fifo() -> bool:
 @fifo
 def test_priority_zero_changes_nothing():
     before = os.sched_getscheduler(0)
-    with RealtimePriority(0) as rt:
+    interval = sys.getswitchinterval()
+    with RealtimePriority(0, helpers=[threading.current_thread()]) as rt:
         assert os.sched_getscheduler(0) == before
-    assert rt.summary() == {"priority": 0, "granted": False, "problem": ""}
+        assert sys.getswitchinterval() == interval
+    assert rt.summary() == {"priority": 0, "granted": False, "problem": "",
+                            "helper_priority": 0, "helpers": [], "switch_interval": interval}
+
+
+class _Helper:
+    """A thread that, when told, reports its own policy and priority, then ends."""
+
+    def __init__(self, name: str) -> None:
+        self.seen: list[tuple[int, int]] = []
+        self._ask = threading.Event()
+        self._told = threading.Event()
+        self.thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        while True:
+            self._ask.wait(5)
+            self._ask.clear()
+            self.seen.append((os.sched_getscheduler(0) & ~os.SCHED_RESET_ON_FORK,
+                              os.sched_getparam(0).sched_priority))
+            self._told.set()
+            if len(self.seen) == 2:
+                return
+
+    def policy(self) -> tuple[int, int]:
+        self._told.clear()
+        self._ask.set()
+        assert self._told.wait(5)
+        return self.seen[-1]
+
+
+@fifo
+def test_helpers_run_fifo_one_below_and_get_their_policy_back():
+    if not _can_fifo():
+        pytest.skip("this user may not use SCHED_FIFO")
+    helper = _Helper("helper")
+    ended = threading.Thread(target=lambda: None, name="ended")
+    ended.start()
+    ended.join()
+    interval = sys.getswitchinterval()
+    with RealtimePriority(7, helpers=[helper.thread, ended]) as rt:
+        assert helper.policy() == (os.SCHED_FIFO, 6)
+        assert sys.getswitchinterval() == pytest.approx(SWITCH_INTERVAL)
+    assert helper.policy() == (os.SCHED_OTHER, 0)
+    assert sys.getswitchinterval() == interval
+    summary = rt.summary()
+    assert summary["granted"] and summary["helper_priority"] == 6
+    assert summary["helpers"] == ["helper"]  # the ended thread is left alone
+    assert summary["switch_interval"] == pytest.approx(SWITCH_INTERVAL)
+    assert "helper_problem" not in summary
+
+
+@fifo
+def test_at_priority_one_the_helpers_keep_the_normal_scheduler():
+    if not _can_fifo():
+        pytest.skip("this user may not use SCHED_FIFO")
+    helper = _Helper("helper")
+    with RealtimePriority(1, helpers=[helper.thread]) as rt:
+        assert helper.policy() == (os.SCHED_OTHER, 0)
+        assert rt.granted and rt.summary()["helpers"] == []
+    helper.policy()
 
 
 @fifo
@@ -65,9 +129,11 @@ def test_without_the_privilege_it_runs_on_and_says_why(monkeypatch):
         raise PermissionError(1, "Operation not permitted")
 
     monkeypatch.setattr(os, "sched_setscheduler", refuse)
-    with RealtimePriority(10) as rt:
-        pass
+    interval = sys.getswitchinterval()
+    with RealtimePriority(10, helpers=[threading.current_thread()]) as rt:
+        assert sys.getswitchinterval() == interval
     assert not rt.granted and "CAP_SYS_NICE" in rt.problem and "normal priority" in rt.problem
+    assert rt.summary()["helpers"] == []
 
 
 def test_an_out_of_range_priority_is_refused():

@@ -164,7 +164,9 @@ def test_realtime_priority_zero_keeps_the_normal_scheduler(tmp_path):
     rc, _, summary, _ = _deploy_against_virtual_robot(tmp_path, "--duration", "3", "--config",
                                                       str(robot), timeout=90.0)
     assert rc == 0, summary["reason"]
-    assert summary["timing"]["realtime"] == {"priority": 0, "granted": False, "problem": ""}
+    realtime = summary["timing"]["realtime"]
+    assert {k: realtime[k] for k in ("priority", "granted", "problem", "helpers")} == {
+        "priority": 0, "granted": False, "problem": "", "helpers": []}
 
 
 def test_short_deploy_run_drives_the_virtual_robot(tmp_path):
@@ -177,6 +179,9 @@ def test_short_deploy_run_drives_the_virtual_robot(tmp_path):
     realtime = summary["timing"]["realtime"]  # robot.toml asks for SCHED_FIFO at 10
     assert realtime["priority"] == 10 and realtime["granted"] == _can_fifo()
     assert (realtime["problem"] == "") == realtime["granted"]
+    if realtime["granted"]:  # and 9 for the threads that share the interpreter lock with it
+        assert realtime["helper_priority"] == 9
+        assert {"deploy-vision", "camera-grab", "robot-link-reader"} <= set(realtime["helpers"])
     for name in ("config.toml", "plan.json", "trajectory.csv", "telemetry.csv"):
         assert (run_dir / name).stat().st_size > 0
     rows = np.genfromtxt(run_dir / "telemetry.csv", delimiter=",", names=True)

@@ -83,6 +83,11 @@ class CameraSource:
                 self._cond.notify_all()
 
     @property
+    def thread(self) -> threading.Thread:
+        """The grabbing thread (deploy schedules it with the loop's helpers)."""
+        return self._thread
+
+    @property
     def ended(self) -> bool:
         """True once the source has no more frames (end of file, stream closed)."""
         return self._ended

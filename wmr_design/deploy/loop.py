@@ -19,7 +19,11 @@
    on the pose of :class:`~wmr_design.deploy.fusion.PoseFusion` (telemetry odometry
    reset by latency-compensated camera poses); the newest command is sent at
    ``link.command_rate`` (latest-wins) and logged
-   (:class:`~wmr_design.deploy.runlog.TelemetryLog`);
+   (:class:`~wmr_design.deploy.runlog.TelemetryLog`).  The loop's thread runs under
+   ``SCHED_FIFO`` at ``deploy.realtime_priority``, and deploy's other Python threads
+   (vision, camera grab, link reader, the view's frame thread) one priority below with
+   a short interpreter switch interval, because the loop waits for whichever of them
+   holds the interpreter lock (:mod:`~wmr_design.deploy.realtime`);
 5. stop by the first of :class:`~wmr_design.deploy.stops.StopRules` that holds (its
    module gives the precedence and the exit codes): send STOP, join the threads,
    close the port and the camera, write ``summary.json``
@@ -434,6 +438,18 @@ def _send_stop(client: RobotClient, stop: Stop) -> Stop:
                             f"{exc}")
 
 
+def _helper_threads(*owners: Any) -> list[threading.Thread]:
+    """The Python threads of deploy's process besides the loop (each owner's ``thread``, or
+    the owner itself when it is a thread): they share the interpreter lock with the loop,
+    so :class:`~wmr_design.deploy.realtime.RealtimePriority` schedules them too."""
+    threads = []
+    for owner in owners:
+        t = owner if isinstance(owner, threading.Thread) else getattr(owner, "thread", None)
+        if isinstance(t, threading.Thread):
+            threads.append(t)
+    return threads
+
+
 def _run(config: Config, client: RobotClient, cam: CameraSource, cal: Any, hlc: Any,
          selector: Any, traj: Any, start: tuple[float, float, float], goal: tuple[float, float],
          budget: TimingBudget, run_dir: Path, max_duration: float | None,
@@ -457,8 +473,10 @@ def _run(config: Config, client: RobotClient, cam: CameraSource, cal: Any, hlc: 
     t_traj = traj.t
     hlc.reset()
     vision.start()
-    realtime = RealtimePriority(config.deploy.realtime_priority)
-    realtime.__enter__()  # after the threads above are started: the loop's thread alone
+    # after the threads above are started: they are the helpers, one priority below
+    realtime = RealtimePriority(config.deploy.realtime_priority,
+                                helpers=_helper_threads(vision, cam, client, feed))
+    realtime.__enter__()
     t_start = time.monotonic()
     k = 0
     feed.state = "running"

@@ -89,11 +89,14 @@ def run_summary(stop: Stop, stats: LoopStats, *, duration: float, goal: tuple[fl
         was kept).
     realtime : dict, optional
         The loop thread's scheduling (``timing.realtime``: the ``priority`` asked for,
-        whether it was ``granted``, and the ``problem`` if not; see
-        :class:`~wmr_design.deploy.realtime.RealtimePriority`).
+        whether it was ``granted``, and the ``problem`` if not; the helper threads'
+        priority and names, the switch interval; see
+        :meth:`~wmr_design.deploy.realtime.RealtimePriority.summary`).
 
     The loop's period is also given as its standard deviation (the HLC period
-    jitter) and 99th percentile, the HLC step as its 99th percentile; ``exit_reason``
+    jitter), its median absolute deviation from the median (``loop_period_mad``: a
+    spread that a few late samples do not dominate, beside the standard deviation
+    they do) and 99th percentile, the HLC step as its 99th percentile; ``exit_reason``
     is the kind of end (a key of :data:`~wmr_design.deploy.stops.EXIT_CODES`).
     """
     e = np.asarray(stats.errors, dtype=float).reshape(-1, 3)
@@ -118,6 +121,8 @@ def run_summary(stop: Stop, stats: LoopStats, *, duration: float, goal: tuple[fl
                    "hlc_step_p99": _percentile(stats.step_times, 99),
                    "loop_period_median": loop_median, "loop_period_max": loop_max,
                    "loop_period_std": float(np.std(periods)) if periods.size else 0.0,
+                   "loop_period_mad": (float(np.median(np.abs(periods - loop_median)))
+                                       if periods.size else 0.0),
                    "loop_period_p99": _percentile(periods, 99),
                    "vision_median": vis_median, "vision_max": vis_max,
                    "overruns": stats.overruns, "realtime": realtime or {}},

@@ -151,6 +151,11 @@ class RobotClient:
     # ------------------------------------------------------------------ sending
 
     @property
+    def thread(self) -> threading.Thread:
+        """The thread that reads the link (deploy schedules it with the loop's helpers)."""
+        return self._thread
+
+    @property
     def counters(self) -> LinkCounters:
         """A snapshot of the frame counters."""
         c = dataclasses.replace(self._counters)

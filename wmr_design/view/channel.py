@@ -196,6 +196,11 @@ class LoopEnd:
         self._send(pack_sample(sample, self._counters()))
 
     @property
+    def thread(self) -> threading.Thread | None:
+        """The frame thread, once started (deploy schedules it with the loop's helpers)."""
+        return self._thread
+
+    @property
     def state(self) -> str:
         """The run state: "starting", "running", then "ended: <reason>"."""
         return self._state
