@@ -36,8 +36,8 @@ the operator's screen, so ``2 pages`` adds the browser's own CPU to the view's;
 the repetitions with its spread (min - max), and each condition is also compared with the
 ``view`` run of the same repetition (the median of those ratios, "paired").
 
-The standard deviation of a 1 ms period is made by its few late samples (a few hundred of
-15000 carry most of it), so it moves by tens of percent between two runs of the same
+The standard deviation of a 1 ms period is made by its few late samples (a few dozen to a
+few hundred of 15000 carry most of it), so it moves by tens of percent between two runs of the same
 condition; the median absolute deviation shows the spread of the other samples.  Judge
 a condition by its paired figure over several repetitions.
 
