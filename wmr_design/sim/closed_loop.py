@@ -335,8 +335,7 @@ def run_loop(config: Config, start: tuple[float, float, float], n_steps: int, *,
     segments = None
     if (compiled and hlc is not None and plant.compiled and plant.model is not None
             and traceable(hlc, llc, enc)):
-        segments = CompiledLoop(config, hlc, llc, enc, est, reference, plant, batch,
-                                hlc_every > 1)
+        segments = CompiledLoop(hlc, llc, enc, est, reference, plant, batch, hlc_every > 1)
         segments.prepare(n_steps, (np.arange(n_steps) % hlc_every == 0), pert)
     capture_list = sorted(captures)
     next_capture = 0

@@ -44,7 +44,6 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..config import Config
 from ..config.paths import cache_dir
 from ..models.compiled import shared_library
 from ..runtime.hlc import AFTPD, HLCRecord, FixedPD
@@ -363,12 +362,12 @@ class _Library:
         segment.buffers = buffers                           # type: ignore[attr-defined]
         return segment
 
+
 class CompiledLoop:
     """Segments of :func:`~.closed_loop.run_loop` as one compiled call (module docstring).
 
     Parameters
     ----------
-    config : Config
     hlc, llc, enc, est
         The loop's runtime and sensor objects (floats, or arrays of n with ``batch=n``);
         traced once per :meth:`key`, read and written at every segment.
@@ -385,7 +384,7 @@ class CompiledLoop:
     # per process: the loaded library and the slots it reads and writes
     _cache: dict[str, tuple[_Library, list[int], list[int]]] = {}
 
-    def __init__(self, config: Config, hlc: Any, llc: Any, enc: Any, est: Any, reference: Any,
+    def __init__(self, hlc: Any, llc: Any, enc: Any, est: Any, reference: Any,
                  plant: Any, batch: int | None, held: bool) -> None:
         self.hlc, self.llc, self.enc, self.est = hlc, llc, enc, est
         self.batch = batch
