@@ -189,9 +189,12 @@ def _attributes(obj: Any) -> list[str]:
 
 
 #: Attributes a sample does not read (what they set up is an input or traced otherwise):
-#: the sources of the inputs (``error_scale`` of ``_inv_es``), reset values, caches and
-#: state the trace replaces (the speed window's ring).
+#: the sources of the inputs (``error_scale`` of ``_inv_es``), reset values, caches, state
+#: the trace replaces (the speed window's ring), the off-line PSO-PD's re-tuning state, and
+#: in every class the arithmetic and the batch size (a sample is one robot's).
+_UNTRACED_ANY = {"ops", "batch"}
 _UNTRACED = {
+    "PSOPD": {"_initial", "_count", "retunes"},
     "FuzzyTunedPD": {"error_scale", "rate_scale", "_alpha", "_centers0"},
     "Fusion": {"error_scale"},
     "FuzzyGainTuner": {"_cells_key", "_cells"},
@@ -215,7 +218,7 @@ def _constants(objects: list[Any], slots: list[tuple[Any, Any]]) -> str:
         names = (_SELECTOR_CONSTANTS if isinstance(obj, ReferenceSelector)
                  else _attributes(obj))
         for name in names:
-            if ((id(obj), name) in inputs or name == "ops" or not hasattr(obj, name)
+            if ((id(obj), name) in inputs or name in _UNTRACED_ANY or not hasattr(obj, name)
                     or name in _UNTRACED.get(kind, ())):
                 continue
             value = getattr(obj, name)
@@ -462,7 +465,7 @@ class CompiledLoop:
         fns, layout, read, written = self._trace(held)
         path = _Library.build(fns, layout)
         meta = {"library": path, "functions": [f.name() for f in fns], "read": read,
-                "written": written}
+                "written": written, "key": key}
         entry.parent.mkdir(parents=True, exist_ok=True)
         partial = entry.with_suffix(f".{os.getpid()}.tmp")
         partial.write_text(json.dumps(meta))
