@@ -66,14 +66,12 @@ def write_c(fn: ca.Function, directory: str | Path, basename: str | None = None)
 
 
 def shared_library(fn: ca.Function | list[ca.Function], extra_source: str = "",
-                   name: str | None = None, optimization: str = "-O2") -> Path | None:
+                   name: str | None = None) -> Path | None:
     """Compile ``fn`` (one Function or several, in one library) to a cached shared library;
     ``None`` if no compiler works.
 
     ``extra_source`` is C appended to the generated code (it may call the generated
-    functions); ``name`` names the library (default: the first function's);
-    ``optimization`` is the compiler's level (gcc takes twice as long at -O2 as at -O1 on
-    the large functions of the compiled loop).  The C code
+    functions); ``name`` names the library (default: the first function's).  The C code
     is generated in a temporary directory; the library is built under a temporary name in
     the cache and renamed into place (atomic), so concurrent processes never load a
     half-written file.
@@ -94,7 +92,6 @@ def shared_library(fn: ca.Function | list[ca.Function], extra_source: str = "",
                 out.write(extra_source)
         digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
         target_dir = cache_dir()
-        digest = hashlib.sha256((digest + optimization).encode()).hexdigest()[:16]
         target = target_dir / f"{name}_{digest}.so"
         if target.exists():
             return target
@@ -102,8 +99,7 @@ def shared_library(fn: ca.Function | list[ca.Function], extra_source: str = "",
         fd, partial = tempfile.mkstemp(dir=target_dir, suffix=".so.tmp")
         os.close(fd)
         try:
-            proc = subprocess.run([cc, optimization, "-fPIC", "-shared", str(source), "-o",
-                                   partial],
+            proc = subprocess.run([cc, "-O2", "-fPIC", "-shared", str(source), "-o", partial],
                                   capture_output=True, text=True, timeout=600, check=False)
             if proc.returncode != 0:
                 warnings.warn(f"compiling {name} with {cc} failed: "

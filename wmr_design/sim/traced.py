@@ -340,8 +340,7 @@ class _Library:
         returns the library's path."""
         f1, f0 = fns[0].name(), fns[-1].name()
         source = _DRIVER.format(f1=f1, f0=f0, **layout)
-        # -O1: half -O2's compile time for some 15 % more run time
-        path = shared_library(fns, extra_source=source, name=f"{f1}_loop", optimization="-O1")
+        path = shared_library(fns, extra_source=source, name=f"{f1}_loop")
         if path is None:
             raise RuntimeError("no working C compiler for the compiled loop")
         return str(path)
