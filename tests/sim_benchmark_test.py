@@ -48,7 +48,7 @@ def test_benchmark_closed_loop_real_time_factor(benchmark):
         cpu.append(c)
         return res
 
-    benchmark.pedantic(run, rounds=3, iterations=1)
+    benchmark.pedantic(run, rounds=5, iterations=1)
     factor = 20.0 / min(cpu)
     print(f"\nclosed loop (AFT-PD, 20 s simulated): {min(cpu):.3f} s CPU, "
           f"{factor:.1f}x real time on one core")
@@ -76,7 +76,7 @@ def test_benchmark_simulate_command_real_time_factor(benchmark):
         cpu.append(r1.ru_utime + r1.ru_stime - r0.ru_utime - r0.ru_stime)
         out.update(json.loads(p.stdout))
 
-    benchmark.pedantic(run, rounds=2, iterations=1)
+    benchmark.pedantic(run, rounds=5, iterations=1)   # the minimum: the machine is shared
     factor = out["duration_s"] / min(cpu)
     print(f"\nsimulate command (AFT-PD, {out['duration_s']:.1f} s simulated): {min(cpu):.2f} s CPU "
           f"with start-up, {factor:.1f}x real time (issue 11 target: 40x)")

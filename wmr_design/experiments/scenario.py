@@ -11,13 +11,18 @@ LS-adapted fuzzy tuners) and ``"pso-pd"`` (the gains of the PSO tuning of
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from ..config import Config, Scenario, default_scenario
 
 __all__ = ["PAPER_CONTROLLERS", "TRACKING_CONTROLLERS", "ExperimentError", "default_trajectory",
            "make_controller", "tracking_controller_name",
-           "diagnostic_config", "llc_drives_straight", "displaced_path_start"]
+           "diagnostic_config", "llc_drives_straight", "displaced_path_start", "planned_path"]
 
 #: The controllers of the paper's tests, by registry name.
 PAPER_CONTROLLERS = ("fixed-pd", "pso-pd", "aft-pd")
@@ -33,14 +38,38 @@ def default_trajectory(config: Config, scenario: Scenario | None = None) -> Any:
     """The planned, timed trajectory of ``scenario`` (default: the built-in scenario).
 
     The robot starts at the scenario's start pose; the trajectory first turns it
-    in place to the first segment.
+    in place to the first segment.  The path is :func:`planned_path`'s.
     """
-    from ..planning.astar import plan_path
     from ..planning.trajectory import build_trajectory
 
     scenario = default_scenario() if scenario is None else scenario
-    plan = plan_path(scenario, config=config)
-    return build_trajectory(plan.path, config, initial_heading=scenario.start.theta)
+    return build_trajectory(planned_path(scenario, config), config,
+                            initial_heading=scenario.start.theta)
+
+
+def planned_path(scenario: Scenario, config: Config) -> np.ndarray:
+    """``plan_path(scenario, config=config).path``, cached on disk (the cache directory of
+    the compiled libraries) under the scenario, the configuration and the planner's
+    source, so a command that only simulates does not plan (nor import networkx) again."""
+    from ..config.paths import cache_dir
+
+    root = Path(__file__).resolve().parents[1] / "planning"
+    h = hashlib.sha256(f"{scenario!r}\n{config!r}".encode())
+    for source in sorted(root.glob("*.py")):
+        h.update(source.name.encode() + b"\0" + source.read_bytes())
+    entry = cache_dir() / f"path_{h.hexdigest()[:20]}.npy"
+    try:
+        return np.load(entry)
+    except (OSError, ValueError):
+        pass
+    from ..planning.astar import plan_path
+
+    path = np.asarray(plan_path(scenario, config=config).path, dtype=float)
+    entry.parent.mkdir(parents=True, exist_ok=True)
+    partial = entry.with_suffix(f".{os.getpid()}.tmp.npy")
+    np.save(partial, path)
+    os.replace(partial, entry)                 # atomic: never a half-written entry
+    return path
 
 
 def tracking_controller_name(name: str) -> str:
