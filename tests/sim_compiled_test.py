@@ -192,3 +192,22 @@ def test_a_sweep_of_aft_pd_design_parameters_runs_one_trace(l_traj, tmp_path, mo
                      compiled) for compiled in (True, False)]
         _assert_same(*runs)
     assert len(calls) == 1
+
+
+def test_runs_in_threads_equal_the_serial_runs(l_traj):
+    """The compiled calls release the interpreter lock: two threads' runs (a Dask worker
+    with two threads) each equal their serial run (each thread has its own plant, whose
+    compiled call owns its buffers; the loop's call keeps no state of its own)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    def run(kind_seed):
+        kind, seed = kind_seed
+        return _run(CFG, kind, lambda: ReferenceSelector.from_config(l_traj, CFG), 1500, True,
+                    seed=seed)
+
+    jobs = [("aft-pd", 1), ("aft-pd", 2), ("fixed-pd", 3), ("fixed-pd", 4)]
+    serial = [run(job) for job in jobs]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        threaded = list(pool.map(run, jobs))
+    for a, b in zip(serial, threaded):
+        _assert_same(a, b)

@@ -46,6 +46,7 @@ case C's perturbation is (n_steps, n), lane i's that of seed s_i (:func:`lane_se
 from __future__ import annotations
 
 import math
+import threading
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -87,13 +88,14 @@ class LoopRecord:
 
 
 _MODELS: dict[Config, RobotModel] = {}
-_PLANTS: dict[tuple[Config, bool, int | None], Plant] = {}
+_PLANTS: dict[tuple[Config, bool, int | None, int], Plant] = {}
 
 
 def plant_for(config: Config, payload: bool = False, batch: int | None = None) -> Plant:
     """The compiled robot plant of ``config`` (case B: ``payload=True``; ``batch=n``: n
-    robots at once), built once."""
-    key = (config, bool(payload), batch)
+    robots at once), built once per thread (a plant's compiled call owns its buffers, and
+    the call releases the interpreter lock: a multi-threaded Dask worker runs several)."""
+    key = (config, bool(payload), batch, threading.get_ident())
     if key not in _PLANTS:
         model = model_for(config)
         _PLANTS[key] = Plant(model.step, model.params(payload=payload), batch=batch, model=model)
