@@ -131,8 +131,10 @@ def _cache_entries(tmp_path):
     return sorted(tmp_path.glob("loop_*.json"))
 
 
-def test_the_trace_is_cached_on_disk_and_retraced_when_unusable(l_traj, tmp_path,
-                                                                  monkeypatch):
+@pytest.fixture
+def traces(tmp_path, monkeypatch):
+    """The traces made in this test (one entry each), with an empty disk cache in
+    ``tmp_path`` and an empty process cache."""
     monkeypatch.setenv("WMR_DESIGN_CACHE", str(tmp_path))
     monkeypatch.setattr(traced.CompiledLoop, "_cache", {})
     calls = []
@@ -143,6 +145,11 @@ def test_the_trace_is_cached_on_disk_and_retraced_when_unusable(l_traj, tmp_path
         return trace(self, held)
 
     monkeypatch.setattr(traced.CompiledLoop, "_trace", counting)
+    return calls
+
+
+def test_the_trace_is_cached_on_disk_and_retraced_when_unusable(l_traj, tmp_path, traces):
+    calls = traces
 
     def run():
         traced.CompiledLoop._cache.clear()       # a new process: only the disk cache
@@ -165,19 +172,10 @@ def test_the_trace_is_cached_on_disk_and_retraced_when_unusable(l_traj, tmp_path
     assert len(calls) == 3
 
 
-def test_a_sweep_of_aft_pd_design_parameters_runs_one_trace(l_traj, tmp_path, monkeypatch):
+def test_a_sweep_of_aft_pd_design_parameters_runs_one_trace(l_traj, traces):
     """The gain range, input scales, fusion scale and LS target are inputs of the trace: a
     sweep of them compiles once, and each run is still the Python loop's."""
-    monkeypatch.setenv("WMR_DESIGN_CACHE", str(tmp_path))
-    monkeypatch.setattr(traced.CompiledLoop, "_cache", {})
-    calls = []
-    trace = traced.CompiledLoop._trace
-
-    def counting(self, held):
-        calls.append(held)
-        return trace(self, held)
-
-    monkeypatch.setattr(traced.CompiledLoop, "_trace", counting)
+    calls = traces
     fuzzy, ls = CFG.hlc.fuzzy, CFG.hlc.least_squares
     variants = [
         dataclasses.replace(fuzzy, gain_low=1.0, gain_high=3.0),

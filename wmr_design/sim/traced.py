@@ -334,8 +334,8 @@ class _Library:
         self._call.argtypes = [ctypes.c_longlong] * 4 + [ctypes.c_void_p] * 9
         self._lib = lib
 
-    @classmethod
-    def build(cls, fns: list[ca.Function], layout: dict[str, int]) -> str:
+    @staticmethod
+    def build(fns: list[ca.Function], layout: dict[str, int]) -> str:
         """Compile the sample functions ``fns`` (with and without the HLC) and the driver;
         returns the library's path."""
         f1, f0 = fns[0].name(), fns[-1].name()
