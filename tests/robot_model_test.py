@@ -193,6 +193,24 @@ def test_compiled_paths_agree(cache: Path) -> None:
                                np.asarray(MODEL.step(x, [1, 1], [0, 0])).ravel(), rtol=1e-12)
 
 
+@needs_cc
+def test_fast_stepper_lanes_equal_single_calls_bit_for_bit(cache: Path) -> None:
+    """``lanes`` loops the single robot's machine code: each lane is the single call."""
+    rng = np.random.default_rng(3)
+    fast = MODEL.fast_stepper()
+    libraries = set(cache.glob("*.so"))
+    for n in (1, 5, 17):
+        xs = rng.uniform(-1, 1, (n, 7))
+        us = rng.uniform(-255, 255, (n, 2))
+        ps = np.column_stack([rng.uniform(0, 0.3, n), rng.uniform(0, 1e-3, n)])
+        out = fast.lanes(n, xs, us, ps).reshape(n, 7)
+        for k in range(n):
+            np.testing.assert_array_equal(out[k], fast(xs[k], us[k], ps[k]))
+    assert set(cache.glob("*.so")) == libraries              # one library for any n
+    with pytest.raises(ValueError, match="input u of 3 lanes: expected 6 values, got 4"):
+        fast.lanes(3, np.zeros(21), np.zeros(4), np.zeros(6))
+
+
 def test_fallback_without_compiler(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(compiled, "_compiler", lambda: None)
     with pytest.warns(RuntimeWarning, match="compiler"):
@@ -200,6 +218,8 @@ def test_fallback_without_compiler(monkeypatch: pytest.MonkeyPatch) -> None:
     assert not fast.compiled
     x, u, p = MODEL.initial_state(), np.array([100.0, 50.0]), MODEL.params()
     np.testing.assert_array_equal(fast(x, u, p), np.asarray(MODEL.step(x, u, p)).ravel())
+    two = fast.lanes(2, np.tile(x, 2), np.tile(u, 2), np.tile(p, 2)).reshape(2, -1)
+    np.testing.assert_array_equal(two[1], np.asarray(MODEL.step(x, u, p)).ravel())
     with pytest.warns(RuntimeWarning, match="compiler"):
         assert MODEL.compiled_step() is MODEL.step
 

@@ -103,6 +103,56 @@ def test_velocity_clamp_limits_each_move():
     assert np.all(steps <= 0.01 * 20 + 1e-12)
 
 
+def _corner(x):
+    """Optimum outside the box beyond the corner (2, 0): the absorbing wall stacks the
+    particles on it."""
+    return ((x - [2.5, -0.5]) ** 2).sum(axis=1)
+
+
+@pytest.mark.parametrize("vectorized", [True, False])
+def test_memoize_costs_each_distinct_position_once_with_the_same_result(vectorized):
+    s = PSOSettings(n_particles=20, n_iterations=30, seed=5)          # bounds [0, 2]
+    calls = []
+
+    def cost(x):
+        calls.append(np.atleast_2d(x).copy())
+        return _corner(x) if vectorized else float(_corner(x[None])[0])
+
+    plain = pso_minimize(cost, 2, s, vectorized=vectorized)
+    assert plain.n_distinct == plain.n_evaluations == 20 * 31
+    calls.clear()
+    memo = pso_minimize(cost, 2, s, vectorized=vectorized, memoize=True)
+    for name in ("best_position", "history", "mean_history", "positions", "personal_best"):
+        assert np.array_equal(getattr(memo, name), getattr(plain, name)), name
+    assert memo.best_cost == plain.best_cost
+    assert memo.best_position.tolist() == [2.0, 0.0]
+    seen = np.vstack(calls)
+    assert len(seen) == memo.n_distinct == len(np.unique(seen, axis=0))   # each once
+    assert memo.n_distinct < memo.n_evaluations // 3                    # they pile up
+    assert memo.n_evaluations == plain.n_evaluations
+    assert memo.to_dict()["n_distinct"] == memo.n_distinct
+
+
+def test_memo_takes_minus_zero_for_zero_and_checks_the_cost_shape():
+    from wmr_design.runtime.pso import _Memo
+
+    calls = []
+
+    def cost(x):
+        calls.append(x.copy())
+        return sphere(x)
+
+    memo = _Memo()
+    x = np.array([[-0.0, 1.0], [0.0, 1.0], [0.5, 0.5], [0.0, 1.0]])
+    assert memo.evaluate(cost, x, True).tolist() == [1.0, 1.0, 0.5, 1.0]
+    assert [c.tolist() for c in calls] == [[[-0.0, 1.0], [0.5, 0.5]]]
+    assert memo.evaluate(cost, x[::-1], True).tolist() == [1.0, 0.5, 1.0, 1.0]
+    assert len(calls) == 1                                      # nothing new: no call
+    s = PSOSettings(n_particles=4, n_iterations=1, lower=-1.0, upper=1.0, seed=0)
+    with pytest.raises(PSOError, match="expected 4 values"):
+        pso_minimize(lambda x: sphere(x)[:-1], 2, s, memoize=True)
+
+
 def test_non_finite_cost_is_worst_and_x0_is_used():
     s = PSOSettings(n_particles=8, n_iterations=5, lower=-1.0, upper=1.0, seed=0)
     r = pso_minimize(lambda x: np.where(x[:, 0] > 0, np.nan, sphere(x)), 2, s, x0=[-0.0, 0.0])
@@ -139,5 +189,5 @@ def test_bad_arguments(kwargs, match):
 
 
 def test_bad_cost_shape():
-    with pytest.raises(PSOError, match="one per particle"):
+    with pytest.raises(PSOError, match="one per position"):
         pso_minimize(lambda x: np.zeros(2), 2, PSOSettings(n_particles=4, n_iterations=1))

@@ -9,9 +9,9 @@ Targets asserted (issue 11): the full two-layer loop (AFT-PD, LLC, dynamics, cam
 encoder models) >= 60x faster than real time on one core; the whole ``simulate`` command,
 start-up included, >= 40x; our plant stepping against python-control's
 ``input_output_response`` on the same unicycle model and horizon (20 s at 1 ms), ratio
-printed.  PSO tuning (30 particles x 50 iterations on the step-response cost): issue 11
-asks for 8 s; the assertion guards 30 s, the printed line gives the figure and the part of
-it the plant's step alone costs (``plant_floor``).
+printed.  PSO tuning (30 particles x 50 iterations on the step-response cost, memoized as
+``pso_tuning`` runs it) <= 8 s; the printed line also gives the same swarm with every
+evaluation simulated and the part of that the plant's step alone costs.
 """
 
 from __future__ import annotations
@@ -123,25 +123,33 @@ def _plant_cpu_per_robot_sample(n: int = 300, steps: int = 200) -> float:
 
 
 def test_benchmark_pso_tuning_30_by_50(benchmark):
-    """Stage 1 of ``pso_tuning``: PD_theta on the step-response cost, the whole swarm batched."""
+    """Stage 1 of ``pso_tuning``: PD_theta on the step-response cost, the swarm batched and
+    memoized as ``pso_tuning`` runs it; then every evaluation simulated, for comparison."""
     from wmr_design.experiments.pso_tuning import step_cost
     from wmr_design.runtime.pso import pso_minimize
 
-    step_cost(CFG, [[1.0, 0.01]])                        # compile the batched tick once
+    step_cost(CFG, [[1.0, 0.01]])                        # compile the loop once
     out = {}
 
     def run():
-        res, wall, cpu = _timed(lambda: pso_minimize(lambda X: step_cost(CFG, X), 2, CFG.pso))
+        res, wall, cpu = _timed(lambda: pso_minimize(lambda X: step_cost(CFG, X), 2, CFG.pso,
+                                                     memoize=True))
         out.update(wall=wall, cpu=cpu, res=res)
         return res
 
     benchmark.pedantic(run, rounds=1, iterations=1)
     r = out["res"]
+    plain, wall, cpu = _timed(lambda: pso_minimize(lambda X: step_cost(CFG, X), 2, CFG.pso))
     samples = r.n_evaluations * (round(CFG.sim.step_duration / CFG.llc.sample_time) + 1)
     floor = samples * _plant_cpu_per_robot_sample()
     print(f"\nPSO {CFG.pso.n_particles} x {CFG.pso.n_iterations} on the step cost: "
-          f"{out['cpu']:.1f} s CPU ({out['wall']:.1f} s wall), {r.n_evaluations} evaluations, "
-          f"best J {r.best_cost:.5g} at {np.round(r.best_position, 4).tolist()}; the plant's "
-          f"step alone over its {samples} robot-samples: {floor:.1f} s (issue 11 target: 8 s)")
-    assert r.n_evaluations == CFG.pso.n_particles * (CFG.pso.n_iterations + 1)
-    assert out["cpu"] <= 30.0
+          f"{out['cpu']:.1f} s CPU ({out['wall']:.1f} s wall), {r.n_evaluations} evaluations "
+          f"of {r.n_distinct} distinct positions, best J {r.best_cost:.5g} at "
+          f"{np.round(r.best_position, 4).tolist()} (issue 11 target: 8 s); every evaluation "
+          f"simulated: {cpu:.1f} s CPU ({wall:.1f} s wall), of which the plant's step alone "
+          f"over the {samples} robot-samples: {floor:.1f} s")
+    s = CFG.pso
+    assert r.n_evaluations == plain.n_evaluations == s.n_particles * (s.n_iterations + 1)
+    np.testing.assert_array_equal(r.history, plain.history)     # the same swarm
+    assert r.n_distinct < r.n_evaluations
+    assert out["cpu"] <= 8.0

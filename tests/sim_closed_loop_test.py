@@ -188,3 +188,30 @@ def test_pso_tuning_small_swarm(l_traj):
     again = step_cost(CFG, [res.gains[2]], seed=noise)[0]
     assert again == pytest.approx(res.theta_stage.best_cost, rel=1e-12)
     assert step_cost(CFG, [res.gains[2]], seed=res.seed)[0] != again
+
+
+def test_pso_costs_are_per_row_so_memoizing_them_is_exact(l_traj):
+    """``pso_tuning`` memoizes its costs: a row's cost must not depend on the other rows
+    (their number, their order), bit for bit, and the memoized swarm is the plain one."""
+    from wmr_design.config import PSOSettings
+    from wmr_design.experiments.pso_tuning import path_cost, step_cost
+    from wmr_design.runtime.pso import pso_minimize
+
+    rng = np.random.default_rng(11)
+    theta = rng.uniform(0.0, 2.0, (5, 2))
+    whole = step_cost(CFG, theta, seed=3)
+    np.testing.assert_array_equal(step_cost(CFG, theta[::-1], seed=3)[::-1], whole)
+    np.testing.assert_array_equal([step_cost(CFG, row[None], seed=3)[0] for row in theta], whole)
+    short = dataclasses.replace(CFG, sim=dataclasses.replace(CFG.sim, pso_path_duration=1.0))
+    xy = rng.uniform(0.0, 2.0, (4, 4))
+    whole = path_cost(short, l_traj, xy, (1.5, 0.01), seed=3)
+    np.testing.assert_array_equal(path_cost(short, l_traj, xy[[2, 0, 3, 1]], (1.5, 0.01),
+                                            seed=3)[[1, 3, 0, 2]], whole)
+    np.testing.assert_array_equal(path_cost(short, l_traj, xy[1:2], (1.5, 0.01), seed=3),
+                                  whole[1:2])
+    s = PSOSettings(n_particles=4, n_iterations=3)
+    plain = pso_minimize(lambda X: step_cost(CFG, X, seed=3), 2, s)
+    memo = pso_minimize(lambda X: step_cost(CFG, X, seed=3), 2, s, memoize=True)
+    np.testing.assert_array_equal(memo.history, plain.history)
+    np.testing.assert_array_equal(memo.mean_history, plain.mean_history)
+    np.testing.assert_array_equal(memo.best_position, plain.best_position)

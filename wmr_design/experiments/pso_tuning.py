@@ -82,6 +82,7 @@ class PSOStage:
     mean_history: np.ndarray
     n_particles: int
     n_evaluations: int
+    n_distinct: int
 
     @property
     def iterations(self) -> int:
@@ -104,7 +105,8 @@ class PSOStage:
         return {"loops": list(self.loops), "best_position": self.best_position.tolist(),
                 "best_cost": self.best_cost, "fitness": self.fitness,
                 "n_particles": self.n_particles, "iterations": self.iterations,
-                "n_evaluations": self.n_evaluations, "converged": self.converged,
+                "n_evaluations": self.n_evaluations, "n_distinct": self.n_distinct,
+                "converged": self.converged,
                 "history": self.history.tolist()}
 
 
@@ -165,7 +167,7 @@ def _stage(res: Any, loops: tuple[str, ...], n_particles: int) -> PSOStage:
     return PSOStage(loops=loops, best_position=np.asarray(res.best_position, float),
                     best_cost=float(res.best_cost), history=np.asarray(res.history, float),
                     mean_history=np.asarray(res.mean_history, float), n_particles=n_particles,
-                    n_evaluations=int(res.n_evaluations))
+                    n_evaluations=int(res.n_evaluations), n_distinct=int(res.n_distinct))
 
 
 def pso_tuning(config: Config | None = None, *, seed: int | None = None,
@@ -195,12 +197,12 @@ def pso_tuning(config: Config | None = None, *, seed: int | None = None,
     settings = config.pso if settings is None else settings
     trajectory = default_trajectory(config) if trajectory is None else trajectory
     noise = tuning_noise_seed(seed)
-    r1 = pso_minimize(lambda X: step_cost(config, X, seed=noise), 2, settings, vectorized=True)
+    r1 = pso_minimize(lambda X: step_cost(config, X, seed=noise), 2, settings, memoize=True)
     theta = (float(r1.best_position[0]), float(r1.best_position[1]))
     iters = config.sim.pso_path_iterations if path_iterations is None else int(path_iterations)
     s2 = dataclasses.replace(settings, n_iterations=iters)
     r2 = pso_minimize(lambda X: path_cost(config, trajectory, X, theta, seed=noise), 4, s2,
-                      vectorized=True)
+                      memoize=True)
     kx, dx, ky, dy = (float(v) for v in r2.best_position)
     return PSOTuningResult(gains=((kx, dx), (ky, dy), theta),
                            theta_stage=_stage(r1, ("PD_theta",), settings.n_particles),

@@ -9,7 +9,9 @@ robot's ``step`` 20 000 times per simulated 20 s, so two faster paths exist:
   loaded by :func:`casadi.external`.  Same signature and ``.map`` as the
   original, the machine code replaces the virtual machine;
 - :class:`FastStepper`: the same shared library called directly through
-  :mod:`ctypes` with preallocated buffers, skipping CasADi's Python layer.
+  :mod:`ctypes` with preallocated buffers, skipping CasADi's Python layer; its
+  :meth:`FastStepper.lanes` steps any number of robots in one call (a C loop over
+  them in the same library, so a swarm of any size needs no other compiled code).
 
 Libraries are cached under the user cache directory (``$WMR_DESIGN_CACHE``,
 else ``$XDG_CACHE_HOME/wmr-design``, else ``~/.cache/wmr-design``), keyed by a
@@ -46,6 +48,12 @@ def _compiler() -> str | None:
         if name and shutil.which(name):
             return name
     return None
+
+
+#: How a library is built.  ``-Bsymbolic``: a call inside the library to one of its own
+#: functions stays inside it (the robot's step is named ``step``, as is a function of the C
+#: library that the loader would otherwise bind the call to).
+_FLAGS = ("-O2", "-fPIC", "-shared", "-Wl,-Bsymbolic")
 
 
 def write_c(fn: ca.Function, directory: str | Path, basename: str | None = None) -> Path:
@@ -90,7 +98,7 @@ def shared_library(fn: ca.Function | list[ca.Function], extra_source: str = "",
         if extra_source:
             with open(source, "a", encoding="utf-8") as out:
                 out.write(extra_source)
-        digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16]
+        digest = hashlib.sha256(source.read_bytes() + " ".join(_FLAGS).encode()).hexdigest()[:16]
         target_dir = cache_dir()
         target = target_dir / f"{name}_{digest}.so"
         if target.exists():
@@ -99,7 +107,7 @@ def shared_library(fn: ca.Function | list[ca.Function], extra_source: str = "",
         fd, partial = tempfile.mkstemp(dir=target_dir, suffix=".so.tmp")
         os.close(fd)
         try:
-            proc = subprocess.run([cc, "-O2", "-fPIC", "-shared", str(source), "-o", partial],
+            proc = subprocess.run([cc, *_FLAGS, str(source), "-o", partial],
                                   capture_output=True, text=True, timeout=600, check=False)
             if proc.returncode != 0:
                 warnings.warn(f"compiling {name} with {cc} failed: "
@@ -123,11 +131,33 @@ def compile_function(fn: ca.Function) -> ca.Function:
     return ca.external(fn.name(), str(lib))
 
 
+_LANES = """
+/* {name} over n lanes: input k of lane i at arg[k] + i * (its size), output 0 likewise */
+CASADI_SYMBOL_EXPORT int {name}_lanes(casadi_int n, const casadi_real** arg, casadi_real* res,
+    casadi_int* iw, casadi_real* w) {{
+  static const casadi_int size[{n_in}] = {{{sizes}}};
+  const casadi_real* a[{n_arg}];
+  casadi_real* r[{n_res}];
+  casadi_int i, k;
+  for (k = 0; k < {n_res}; ++k) r[k] = 0;
+  for (k = 0; k < {n_arg}; ++k) a[k] = 0;
+  for (i = 0; i < n; ++i) {{
+    for (k = 0; k < {n_in}; ++k) a[k] = arg[k] + i * size[k];
+    r[0] = res + i * {n_out};
+    if ({name}(a, r, iw, w, 0)) return 1;
+  }}
+  return 0;
+}}
+"""
+
+
 class FastStepper:
     """Call a dense CasADi Function ``fn(a_0, ..., a_k) -> r_0`` through ctypes.
 
     ``stepper(x, u, p)`` returns a new numpy array equal to
-    ``np.asarray(fn(x, u, p)).ravel()``.  Inputs and the first output must be
+    ``np.asarray(fn(x, u, p)).ravel()``; ``stepper.lanes(n, x, u, p)`` evaluates it
+    for n lanes laid out one after the other (the same machine code for each lane as
+    the single call, so the same numbers).  Inputs and the first output must be
     dense column vectors (true of the robot's ``step``).
 
     One stepper owns one set of buffers: it is not thread-safe (make one per
@@ -146,7 +176,11 @@ class FastStepper:
             if not fn.sparsity_in(k).is_dense() or fn.size2_in(k) != 1:
                 raise ValueError(f"FastStepper: input {fn.name_in(k)} of {fn.name()} must be a "
                                  "dense column vector")
-        lib_path = shared_library(fn)
+        n_arg, n_res = max(fn.sz_arg(), 1), max(fn.sz_res(), 1)
+        driver = _LANES.format(name=fn.name(), n_in=fn.n_in(), n_arg=n_arg, n_res=n_res,
+                               n_out=fn.size1_out(0),
+                               sizes=", ".join(str(fn.size1_in(k)) for k in range(fn.n_in())))
+        lib_path = shared_library(fn, extra_source=driver)
         self.compiled = lib_path is not None
         if not self.compiled:
             warnings.warn(f"no working C compiler: FastStepper calls the CasADi Function "
@@ -165,8 +199,15 @@ class FastStepper:
         res = (ctypes.c_void_p * n_res)(self._output.ctypes.data)
         self._call = getattr(lib, fn.name())
         self._call.restype = ctypes.c_int
-        self._args = (arg, res, self._iw.ctypes.data_as(ctypes.c_void_p),
-                      self._w.ctypes.data_as(ctypes.c_void_p), ctypes.c_int(0))
+        work_ptrs = (self._iw.ctypes.data_as(ctypes.c_void_p),
+                     self._w.ctypes.data_as(ctypes.c_void_p))
+        self._args = (arg, res, *work_ptrs, ctypes.c_int(0))
+        self._lanes = lib[f"{fn.name()}_lanes"]
+        self._lanes.restype = ctypes.c_int
+        self._lanes.argtypes = [ctypes.c_longlong, ctypes.c_void_p, ctypes.c_void_p,
+                                ctypes.c_void_p, ctypes.c_void_p]
+        self._lane_arg = (ctypes.c_void_p * fn.n_in())()
+        self._work_ptrs = work_ptrs
         self._lib = lib  # keep the library loaded as long as the buffers point into it
 
     def __call__(self, *inputs: ArrayLike) -> np.ndarray:
@@ -180,3 +221,31 @@ class FastStepper:
         if self._call(*self._args) != 0:
             raise RuntimeError(f"{self._fn.name()}: the compiled function reported an error")
         return self._output.copy()
+
+    def lanes(self, n: int, *inputs: np.ndarray) -> np.ndarray:
+        """``fn`` on ``n`` lanes at once: input k is ``n`` of its vectors one after the other
+        (a float64 array of n times its size); returns the n outputs likewise.
+
+        Raises
+        ------
+        ValueError
+            On a wrong number or size of inputs.
+        """
+        fn = self._fn
+        if len(inputs) != self._n_in:
+            raise ValueError(f"{fn.name()}: expected {self._n_in} inputs, got {len(inputs)}")
+        flat = [np.ascontiguousarray(a, dtype=float).ravel() for a in inputs]
+        for k, a in enumerate(flat):
+            if a.size != n * fn.size1_in(k):
+                raise ValueError(f"{fn.name()}: input {fn.name_in(k)} of {n} lanes: expected "
+                                 f"{n * fn.size1_in(k)} values, got {a.size}")
+        if not self.compiled:
+            cols = [a.reshape(n, fn.size1_in(k)).T for k, a in enumerate(flat)]
+            return np.asarray(fn.map(n)(*cols), dtype=float).T.ravel()
+        out = np.empty(n * fn.size1_out(0))
+        arg = self._lane_arg
+        for k, a in enumerate(flat):
+            arg[k] = a.ctypes.data
+        if self._lanes(n, arg, out.ctypes.data, *self._work_ptrs) != 0:
+            raise RuntimeError(f"{fn.name()}: the compiled function reported an error")
+        return out

@@ -22,7 +22,12 @@ the paper is silent:
 - bounds by an absorbing wall: a coordinate that leaves [lower, upper] is set
   to the bound and its velocity to zero;
 - a non-finite cost (a diverged simulation) counts as +inf;
-- a personal best is replaced only by a strictly lower cost.
+- a personal best is replaced only by a strictly lower cost;
+- with ``memoize=True`` the cost is taken to be a deterministic function of the
+  position, and each distinct position is costed once.  The absorbing wall makes
+  that worth it: when the optimum lies on a bound, the particles that reach it stop
+  exactly on it, and a swarm that converges into a corner of the box asks for the
+  same position over and over (:attr:`PSOResult.n_distinct` counts what was costed).
 
 The optimiser minimises a cost.  Eq 9's fitness 1 / (1 + e^2) is maximised by
 minimising the cost 1 - fitness = e^2 / (1 + e^2) (:func:`fitness_cost`); the
@@ -96,7 +101,10 @@ class PSOResult:
     personal_best : numpy.ndarray, shape (n, d)
         Final P_i.
     n_evaluations : int
-        Cost evaluations (particles x (d_max + 1)).
+        Cost evaluations the swarm made (particles x (d_max + 1)).
+    n_distinct : int
+        Positions the cost function was called on: ``n_evaluations`` unless
+        ``memoize``, then the distinct positions among them.
     settings : dict
         The PSOSettings used, as a dict.
     """
@@ -108,6 +116,7 @@ class PSOResult:
     positions: np.ndarray
     personal_best: np.ndarray
     n_evaluations: int
+    n_distinct: int
     settings: dict[str, Any] = field(default_factory=dict[str, Any])
 
     @property
@@ -121,7 +130,8 @@ class PSOResult:
                 "history": self.history.tolist(), "mean_history": self.mean_history.tolist(),
                 "positions": self.positions.tolist(),
                 "personal_best": self.personal_best.tolist(),
-                "n_evaluations": int(self.n_evaluations), "settings": dict(self.settings)}
+                "n_evaluations": int(self.n_evaluations), "n_distinct": int(self.n_distinct),
+                "settings": dict(self.settings)}
 
     def plot(self, ax: Any = None, *, log: bool = True) -> Any:
         """Convergence history (global best and swarm mean cost per iteration).
@@ -154,14 +164,34 @@ def _evaluate(cost: Any, x: np.ndarray, vectorized: bool) -> np.ndarray:
     if c.shape != (x.shape[0],):
         c = c.reshape(-1) if c.size == x.shape[0] else c
         if c.shape != (x.shape[0],):
-            raise PSOError(f"cost: expected {x.shape[0]} values (one per particle), got shape "
-                           f"{np.shape(c)}; with vectorized=True the cost takes the (n, d) "
-                           f"swarm and returns (n,)")
+            raise PSOError(f"cost: expected {x.shape[0]} values (one per position), got shape "
+                           f"{np.shape(c)}; with vectorized=True the cost takes (n, d) "
+                           f"positions and returns (n,)")
     return np.where(np.isfinite(c), c, np.inf)
 
 
+class _Memo:
+    """The costs of the positions seen so far, keyed by their bytes (exact positions)."""
+
+    def __init__(self) -> None:
+        self.costs: dict[bytes, float] = {}
+
+    def evaluate(self, cost: Any, x: np.ndarray, vectorized: bool) -> np.ndarray:
+        """The cost of every row of ``x``; only the rows not seen before are costed, each
+        distinct one once, in their order in ``x``."""
+        keys = [row.tobytes() for row in x + 0.0]        # + 0.0: -0.0 is the position 0.0
+        new: dict[bytes, int] = {}
+        for i, key in enumerate(keys):
+            if key not in self.costs and key not in new:
+                new[key] = i
+        if new:
+            c = _evaluate(cost, x[list(new.values())], vectorized)
+            self.costs.update(zip(new, c.tolist()))
+        return np.array([self.costs[key] for key in keys])
+
+
 def pso_minimize(cost: Any, dim: int, settings: Any = None, *, vectorized: bool = True,
-                 bounds: Any = None, x0: Any = None) -> PSOResult:
+                 bounds: Any = None, x0: Any = None, memoize: bool = False) -> PSOResult:
     """Minimise ``cost`` over a box by particle swarm optimisation (eq 7, 8, 10).
 
     Parameters
@@ -181,6 +211,11 @@ def pso_minimize(cost: Any, dim: int, settings: Any = None, *, vectorized: bool 
         Per-dimension bounds (arrays of length dim) overriding the settings' scalars.
     x0 : array_like, shape (dim,), optional
         Start particle 0 here (e.g. the current gains).
+    memoize : bool
+        The cost is a deterministic function of the position, and a row's cost does not
+        depend on the other rows of X: cost each distinct position once (a vectorized
+        cost is then called on the new distinct rows only).  The result is the same as
+        without, in fewer cost calls.
 
     Returns
     -------
@@ -219,7 +254,9 @@ def pso_minimize(cost: Any, dim: int, settings: Any = None, *, vectorized: bool 
         if x0.shape != (dim,) or np.any(x0 < lower) or np.any(x0 > upper):
             raise PSOError(f"x0: expected {dim} numbers inside the bounds, got {x0}")
         x[0] = x0
-    c = _evaluate(cost, x, vectorized)
+    memo = _Memo() if memoize else None
+    evaluate = memo.evaluate if memo is not None else _evaluate
+    c = evaluate(cost, x, vectorized)
     p_best = x.copy()
     p_cost = c.copy()
     g = int(np.argmin(p_cost))
@@ -238,7 +275,7 @@ def pso_minimize(cost: Any, dim: int, settings: Any = None, *, vectorized: bool 
         if out.any():
             np.clip(x, lower, upper, out=x)
             v[out] = 0.0
-        c = _evaluate(cost, x, vectorized)
+        c = evaluate(cost, x, vectorized)
         better = c < p_cost
         p_best[better] = x[better]
         p_cost[better] = c[better]
@@ -252,4 +289,5 @@ def pso_minimize(cost: Any, dim: int, settings: Any = None, *, vectorized: bool 
                      history=np.asarray(history, dtype=float),
                      mean_history=np.asarray(mean_history, dtype=float), positions=x,
                      personal_best=p_best, n_evaluations=n * (d_max + 1),
+                     n_distinct=n * (d_max + 1) if memo is None else len(memo.costs),
                      settings=settings_dict(settings))

@@ -3,9 +3,11 @@
 The simulator calls the robot's step once per millisecond, so the call cost
 matters.  :class:`Plant` uses the model's compiled ctypes fast path
 (:class:`wmr_design.models.compiled.FastStepper`) when a C compiler exists and the
-CasADi Function otherwise; with ``batch=n`` it steps n robots at once (the step
-mapped over the candidates, one compiled call per sample: the same machine code per
-candidate as the single robot's, so the same numbers), all with one parameter vector or
+CasADi Function otherwise; with ``batch=n`` it steps n robots at once (one compiled call
+per sample looping the single robot's step over the candidates,
+:meth:`~wmr_design.models.compiled.FastStepper.lanes`: the same machine code per candidate
+as the single robot's, so the same numbers, and one library for any n), all with one
+parameter vector or
 each with its own (an (n_p, n) matrix, one column per candidate: a Monte-Carlo chunk's
 drawn plants, :meth:`Plant.with_params`); :func:`open_loop` steps a plant through an
 input sequence (used by the benchmark against python-control).
@@ -53,21 +55,17 @@ class Plant:
         self.batch = batch
         self._np = step.size1_in(2)
         if batch is not None:
-            n = int(batch)
-            nx, nu, npar = step.size1_in(0), step.size1_in(1), step.size1_in(2)
-            xs, us, ps = ca.MX.sym("x", nx * n), ca.MX.sym("u", nu * n), ca.MX.sym("p", npar * n)
-            out = step.map(n)(ca.reshape(xs, nx, n), ca.reshape(us, nu, n),
-                              ca.reshape(ps, npar, n))
-            step = ca.Function(f"{step.name()}_batch{n}", [xs, us, ps],
-                               [ca.reshape(out, nx * n, 1)])
-            self._nx = nx
+            self._nx = step.size1_in(0)
         self.params = self._checked(params)
-        self._step = step
         self._fast = FastStepper(step) if compiled else None
         self.compiled = bool(self._fast is not None and self._fast.compiled)
+        self._step = step
         if batch is not None:
-            self._xs = np.empty((int(batch), self._nx))     # candidate-major, as CasADi's
-            self._us = np.empty((int(batch), step.size1_in(1) // int(batch)))
+            n = int(batch)
+            self._xs = np.empty((n, self._nx))                # candidate-major
+            self._us = np.empty((n, step.size1_in(1)))
+            if self._fast is None:
+                self._step = step.map(n)
 
     def _checked(self, params: ArrayLike) -> np.ndarray:
         """The flat parameter vector the step takes: p, or with a batch the n columns of an
@@ -122,19 +120,21 @@ class Plant:
 
     def __call__(self, x: Any, u: Any) -> np.ndarray:
         """One step from state ``x`` with input ``u`` held; returns the next state."""
-        if self.batch is not None:
-            xs, us = self._xs, self._us
-            xs[:] = np.asarray(x).T
-            for j, uj in enumerate(u):
-                us[:, j] = uj
-            return np.ascontiguousarray(
-                self._call(xs.ravel(), us.ravel()).reshape(self.batch, self._nx).T)
-        return self._call(x, u)
-
-    def _call(self, x: Any, u: Any) -> np.ndarray:
+        if self.batch is None:
+            if self._fast is not None:
+                return self._fast(x, u, self.params)
+            return np.asarray(self._step(x, u, self.params), dtype=float).ravel()
+        n = int(self.batch)
+        xs, us = self._xs, self._us
+        xs[:] = np.asarray(x).T
+        for j, uj in enumerate(u):
+            us[:, j] = uj
         if self._fast is not None:
-            return self._fast(x, u, self.params)
-        return np.asarray(self._step(x, u, self.params), dtype=float).ravel()
+            out = self._fast.lanes(n, xs, us, self.params).reshape(n, self._nx)
+        else:
+            out = np.asarray(self._step(xs.T, us.T, self.params.reshape(n, self._np).T),
+                             dtype=float).T
+        return np.ascontiguousarray(out.T)
 
 
 def open_loop(plant: Plant, x0: ArrayLike, inputs: ArrayLike) -> np.ndarray:
