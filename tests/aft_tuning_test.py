@@ -82,7 +82,7 @@ def test_pso_tuning_never_loses_to_its_start_and_saves_a_controller_file(traj, t
                             names=["gain_high", "fusion_error_scale"])
     assert res.relative_cost <= 2.0 + 1e-12          # particle 0 is the configured AFT-PD
     assert np.all(np.diff(res.history) <= 0)
-    assert res.n_evaluations == 2 * 2
+    assert res.n_evaluations == 2 * 2 and 2 <= res.n_distinct <= 4
     # untuned parameters keep their values; the tuned config carries the tuned ones
     assert res.values["gain_low"] == 0.5
     assert res.config.hlc.fuzzy.gain_high == pytest.approx(res.values["gain_high"])

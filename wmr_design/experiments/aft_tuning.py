@@ -26,7 +26,9 @@ runs they are judged on.
 
 The PSO (eq 7-10, :func:`wmr_design.runtime.pso.pso_minimize`) searches
 log10 of every parameter within :data:`PARAMETERS`' bounds (they span decades),
-starting one particle at the configured values; the result is "PSO-optimal
+starting one particle at the configured values, and costs each distinct position
+once (the runs are deterministic, their noise seeded; ``n_distinct`` counts the runs
+made); the result is "PSO-optimal
 AFT-PD" in the paper's sense of PSO-optimal, usable as a configuration
 (:attr:`AFTTuningResult.config`), a controller (:meth:`~AFTTuningResult.controller`)
 or a controller file (:meth:`~AFTTuningResult.save`).
@@ -288,6 +290,7 @@ class AFTTuningResult:
     mean_history: np.ndarray
     n_particles: int
     n_evaluations: int
+    n_distinct: int
     config: Config
     seed: int
 
@@ -316,7 +319,8 @@ class AFTTuningResult:
                 "base_cost": dataclasses.asdict(self.base_cost),
                 "relative_cost": self.relative_cost, "history": self.history.tolist(),
                 "n_particles": self.n_particles, "iterations": len(self.history) - 1,
-                "n_evaluations": self.n_evaluations, "seed": self.seed}
+                "n_evaluations": self.n_evaluations, "n_distinct": self.n_distinct,
+                "seed": self.seed}
 
 
 def pso_aft_tuning(config: Config | None = None, *, seed: int | None = None,
@@ -380,7 +384,7 @@ def pso_aft_tuning(config: Config | None = None, *, seed: int | None = None,
         return c.relative(base_cost)
 
     res = pso_minimize(cost, len(names), settings, vectorized=False, bounds=(lower, upper),
-                       x0=x0)
+                       x0=x0, memoize=True)
     values = values_of(res.best_position)
     tuned = with_parameters(config, values)
     return AFTTuningResult(values=parameter_values(tuned), base=base,
@@ -388,7 +392,8 @@ def pso_aft_tuning(config: Config | None = None, *, seed: int | None = None,
                            base_cost=base_cost, history=np.asarray(res.history, float),
                            mean_history=np.asarray(res.mean_history, float),
                            n_particles=settings.n_particles,
-                           n_evaluations=int(res.n_evaluations), config=tuned, seed=seed)
+                           n_evaluations=int(res.n_evaluations),
+                           n_distinct=int(res.n_distinct), config=tuned, seed=seed)
 
 
 def aft_cache_path(config: Config, seed: int, settings: Any) -> Any:

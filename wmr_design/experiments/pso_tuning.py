@@ -19,6 +19,12 @@ J = mean e^2 (DESIGN.md):
 ``converged`` records, per stage, whether the global best improved by less than
 0.1 % over the last 10 iterations.
 
+Both stages memoize their cost (``pso_minimize(..., memoize=True)``): a particle's run
+depends on its gains and the seed only, never on the other particles, so each distinct
+position is simulated once.  Particles that reach a bound stop on it, so a stage whose
+best lies on a bound asks for the same position again and again; ``n_distinct`` counts
+the runs made.
+
 The tuning runs see their own sensor noise, :func:`tuning_noise_seed` of the
 evaluation seed, not the noise the Table 7 and Table 8 runs of that seed see: the
 PSO-PD gains are not fitted to the very noise realisation they are judged on

@@ -124,7 +124,7 @@ def build(ctx: ReportContext) -> Section:
             "Each parameter is swept alone "
             f"over {SWEEP_POINTS[q]} log-spaced values of its range; the PSO (eq 7-10, log10 "
             f"of each parameter, particle 0 at the sweeps' best values) has {n_p} particles x "
-            f"{n_i} iterations here ({tuned.n_evaluations} runs; the full tuning is "
+            f"{n_i} iterations here ({tuned.n_distinct} runs; the full tuning is "
             "`python benchmarks/aft_pd_tuning.py`, which stores it where `tuned_aft_config` "
             "finds it for later tables).  The tuning runs see their own noise seed.  The paper "
             "gives none of these parameters, so its column is empty; the step metrics stand "
