@@ -3,14 +3,14 @@
 The simulator calls the robot's step once per millisecond, so the call cost
 matters.  :class:`Plant` uses the model's compiled ctypes fast path
 (:class:`wmr_design.models.compiled.FastStepper`) when a C compiler exists and the
-CasADi Function otherwise; with ``batch=n`` it steps n robots at once (one compiled call
-per sample looping the single robot's step over the candidates,
-:meth:`~wmr_design.models.compiled.FastStepper.lanes`: the same machine code per candidate
-as the single robot's, so the same numbers, and one library for any n), all with one
-parameter vector or
-each with its own (an (n_p, n) matrix, one column per candidate: a Monte-Carlo chunk's
-drawn plants, :meth:`Plant.with_params`); :func:`open_loop` steps a plant through an
-input sequence (used by the benchmark against python-control).
+CasADi Function otherwise.  With ``batch=n`` it steps n robots at once: one compiled
+call per sample loops the single robot's step over the candidates
+(:meth:`~wmr_design.models.compiled.FastStepper.lanes`: the same machine code per
+candidate as the single robot's, so the same numbers, and one library for any n).  The
+candidates share one parameter vector or each has its own (an (n_p, n) matrix, one
+column per candidate: a Monte-Carlo chunk's drawn plants, :meth:`Plant.with_params`).
+:func:`open_loop` steps a plant through an input sequence (used by the benchmark
+against python-control).
 """
 
 from __future__ import annotations
