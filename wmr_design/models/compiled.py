@@ -172,6 +172,7 @@ class FastStepper:
     def __init__(self, fn: ca.Function) -> None:
         self._fn = fn
         self._n_in = fn.n_in()
+        self._maps: dict[int, ca.Function] = {}      # without a compiler: fn mapped over n
         for k in range(fn.n_in()):
             if not fn.sparsity_in(k).is_dense() or fn.size2_in(k) != 1:
                 raise ValueError(f"FastStepper: input {fn.name_in(k)} of {fn.name()} must be a "
@@ -240,8 +241,10 @@ class FastStepper:
                 raise ValueError(f"{fn.name()}: input {fn.name_in(k)} of {n} lanes: expected "
                                  f"{n * fn.size1_in(k)} values, got {a.size}")
         if not self.compiled:
+            if n not in self._maps:
+                self._maps[n] = fn.map(n)
             cols = [a.reshape(n, fn.size1_in(k)).T for k, a in enumerate(flat)]
-            return np.asarray(fn.map(n)(*cols), dtype=float).T.ravel()
+            return np.asarray(self._maps[n](*cols), dtype=float).T.ravel()
         out = np.empty(n * fn.size1_out(0))
         arg = self._lane_arg
         for k, a in enumerate(flat):
